@@ -1,0 +1,42 @@
+"""The ``arm-tracking`` command (DESIGN.md section 6); also ``ros2 run arm_tracking arm-tracking``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# name -> (module under arm_tracking.commands, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    'demo': ('demo', 'run the whole system on simulated hardware and print the evaluation'),
+    'evaluate': ('evaluate', 'evaluate a rosbag2 session against OptiTrack'),
+    'simulate': ('simulate', 'write a simulated session as a rosbag2 with its ground truth'),
+    'natnet-decode': ('natnet_decode', 'decode raw NatNet packets or a pcap/pcapng capture'),
+    'xbus-decode': ('xbus_decode', 'decode a raw Xsens Xbus byte stream'),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='arm-tracking', description=__doc__)
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = importlib.import_module(f'arm_tracking.commands.{module_name}')
+        command_parser = sub.add_parser(name, help=help_text, description=module.__doc__)
+        module.add_arguments(command_parser)
+        command_parser.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._run(args))
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

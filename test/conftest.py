@@ -1,0 +1,51 @@
+"""Shared pytest fixtures.
+
+DDS isolation (DESIGN.md section 7): every test session gets its own ROS_DOMAIN_ID and
+localhost-only discovery, set before rclpy is imported anywhere.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+# Importable helpers that live beside the tests (pytest runs with --import-mode=importlib).
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+os.environ['ROS_DOMAIN_ID'] = os.environ.get(
+    'ARM_TRACKING_TEST_DOMAIN_ID', str(1 + os.getpid() % 100)
+)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '1')
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = REPO_ROOT.parent / 'shared' / 'fixtures'
+
+
+@pytest.fixture(scope='session')
+def fixtures_dir() -> Path:
+    """The shared real captures, read in place (never copied into the project)."""
+    if not FIXTURES.is_dir():
+        pytest.fail(f'shared fixtures not found at {FIXTURES} (expected ../shared/fixtures)')
+    return FIXTURES
+
+
+@pytest.fixture(scope='session')
+def repo_root() -> Path:
+    return REPO_ROOT
+
+
+@pytest.fixture
+def ros() -> Iterator[object]:
+    """A fresh rclpy context with an executor spinning on a background thread."""
+    from ros_harness import RosHarness
+
+    harness = RosHarness()
+    try:
+        yield harness
+    finally:
+        harness.close()
