@@ -12,6 +12,13 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Shared, loaded 2-core machines: no per-example deadline (speed belongs in bench/).
+settings.register_profile(
+    'arm_tracking', deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'arm_tracking'))
 
 # Importable helpers that live beside the tests (pytest runs with --import-mode=importlib).
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -7,6 +7,7 @@ set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
 venv=${1:-$root/.venv}
+case $venv in /*) ;; *) venv=$PWD/$venv ;; esac
 stamps=$venv/.arm_tracking_stamps
 python_bin=${PYTHON:-python3.11}
 
@@ -71,7 +72,7 @@ if ! stamp_ok tf2_msgs "$h" || ! "$venv/bin/python" -c 'import tf2_msgs.msg' 2>/
   (cd "$work" && PATH="$venv/bin:$PATH" AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv" \
     "$venv/bin/colcon" build --merge-install --install-base "$venv" --base-paths src \
     --cmake-args -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF >"$work/build.log" 2>&1) ||
-    { tail -n 40 "$work/build.log" >&2; fail "colcon build tf2_msgs (log: $work/build.log)"; }
+    { tail -n 40 "$work/build.log" >&2 || true; fail "colcon build tf2_msgs (log: $work/build.log)"; }
   "$venv/bin/python" -c 'from tf2_msgs.msg import TFMessage' || fail "tf2_msgs built but does not import"
   stamp_set tf2_msgs "$h"
 fi

@@ -69,7 +69,8 @@ class Param:
         values: Sequence[Any] = value if isinstance(value, (list, tuple)) else [value]
         if self.length is not None and len(values) != self.length:
             raise ParameterError(
-                f'{where} has {len(values)} values, expected {self.range_text()}: {self.description}'
+                f'{where} has {len(values)} values, expected {self.range_text()}: '
+                f'{self.description}'
             )
         for v in values:
             if self.choices is not None and v not in self.choices:

@@ -17,7 +17,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
 
     An invalid parameter stops the node before it does anything, with exit code 2.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=list(args) if args is not None else None)
     try:
         node = factory()
     except ParameterError as exc:
