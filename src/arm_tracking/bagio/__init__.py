@@ -1,0 +1,16 @@
+"""rosbag2 input and output of the project's message streams as numpy series (no rclpy)."""
+
+from arm_tracking.bagio.bag import BagError, list_topics, read_bag, write_bag
+from arm_tracking.bagio.series import IMU, POSE_STAMPED, ImuSeries, PoseSeries, Series
+
+__all__ = [
+    'IMU',
+    'POSE_STAMPED',
+    'BagError',
+    'ImuSeries',
+    'PoseSeries',
+    'Series',
+    'list_topics',
+    'read_bag',
+    'write_bag',
+]

@@ -1,0 +1,267 @@
+"""rosbag2 (sqlite3 or mcap) reading and writing of pose and IMU series, through ``rosbags``.
+
+Reading keeps the raw CDR payloads of each topic in chunks and decodes a chunk at once with
+``cdr.decode_block`` (numpy); only messages whose layout does not match the fixed one are handed
+to the generic ``rosbags`` deserialiser. Memory stays bounded by the decoded arrays plus one chunk.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_tracking.bagio import cdr
+from arm_tracking.bagio.series import IMU, POSE_STAMPED, ImuSeries, PoseSeries, Series
+
+STORAGES = ('sqlite3', 'mcap')
+SUPPORTED_TYPES = (POSE_STAMPED, IMU)
+_BODY_F64 = {POSE_STAMPED: cdr.POSE_BODY_F64, IMU: cdr.IMU_BODY_F64}
+CHUNK_MESSAGES = 32768
+
+Progress = Callable[[int, int], None]
+"""Called as ``progress(messages_done, messages_total)`` while a bag is read or written."""
+
+
+class BagError(ValueError):
+    """A bag that cannot be read as asked (missing topic, unsupported type, bad file)."""
+
+
+def _typestore() -> Any:
+    from rosbags.typesys import Stores, get_typestore
+
+    # ROS 2 Jazzy is the distribution the project targets (DESIGN.md section 7); PoseStamped and
+    # Imu have the same definitions and hashes from Humble to Kilted.
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def list_topics(path: Path) -> dict[str, str]:
+    """Every topic in the bag and its message type (e.g. ``geometry_msgs/msg/PoseStamped``)."""
+    from rosbags.rosbag2 import Reader
+
+    with _open_reader(Path(path), Reader) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
+
+
+@contextmanager
+def _open_reader(path: Path, reader_cls: Any) -> Iterator[Any]:
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    try:
+        reader = reader_cls(path)
+        reader.open()
+    except Exception as exc:  # rosbags raises its own error types per storage plugin
+        raise BagError(f'{path}: not a readable rosbag2 ({exc})') from exc
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
+def read_bag(
+    path: Path,
+    topics: Iterable[str] | None = None,
+    *,
+    progress: Progress | None = None,
+) -> dict[str, Series]:
+    """The series of the given topics (default: every PoseStamped and Imu topic in the bag).
+
+    ``stamp_ns`` are the header stamps (measurement times), in bag order. Raises BagError naming
+    the topics the bag has when a requested topic is missing or of an unsupported type.
+    """
+    from rosbags.rosbag2 import Reader
+
+    path = Path(path)
+    with _open_reader(path, Reader) as reader:
+        available = {c.topic: c.msgtype for c in reader.connections}
+        wanted = _select_topics(path, available, topics)
+        connections = [c for c in reader.connections if c.topic in wanted]
+        total = sum(c.msgcount for c in connections)
+        decoders = {t: _TopicDecoder(t, available[t]) for t in wanted}
+        done = 0
+        for connection, _, raw in reader.messages(connections=connections):
+            decoders[connection.topic].add(raw)
+            done += 1
+            if progress is not None and done % CHUNK_MESSAGES == 0:
+                progress(done, total)
+        if progress is not None:
+            progress(done, total)
+        return {t: d.finish() for t, d in decoders.items()}
+
+
+def _select_topics(
+    path: Path, available: Mapping[str, str], topics: Iterable[str] | None
+) -> list[str]:
+    if topics is None:
+        return [t for t, ty in available.items() if ty in SUPPORTED_TYPES]
+    wanted = list(dict.fromkeys(topics))
+    missing = [t for t in wanted if t not in available]
+    if missing:
+        listing = ', '.join(f'{t} ({ty})' for t, ty in sorted(available.items())) or 'none'
+        raise BagError(f'{path}: topic(s) {", ".join(missing)} not in the bag; it has: {listing}')
+    unsupported = [t for t in wanted if available[t] not in SUPPORTED_TYPES]
+    if unsupported:
+        kinds = ', '.join(f'{t} ({available[t]})' for t in unsupported)
+        supported = ', '.join(SUPPORTED_TYPES)
+        raise BagError(f'{path}: unsupported message type for {kinds}; supported: {supported}')
+    return wanted
+
+
+class _TopicDecoder:
+    """Collects raw payloads of one topic and decodes them chunk by chunk."""
+
+    def __init__(self, topic: str, msgtype: str) -> None:
+        self.topic = topic
+        self.msgtype = msgtype
+        self.body_f64 = _BODY_F64[msgtype]
+        self._pending: list[bytes] = []
+        self._stamps: list[NDArray[np.int64]] = []
+        self._bodies: list[NDArray[np.float64]] = []
+        self.frame_id = ''
+        self.fallback_messages = 0
+
+    def add(self, raw: bytes | memoryview) -> None:
+        self._pending.append(raw if isinstance(raw, bytes) else bytes(raw))
+        if len(self._pending) >= CHUNK_MESSAGES:
+            self._flush()
+
+    def _flush(self) -> None:
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        sizes = np.fromiter(map(len, pending), dtype=np.int64, count=len(pending))
+        stamps = np.empty(len(pending), dtype=np.int64)
+        body = np.empty((len(pending), self.body_f64), dtype=np.float64)
+        for size in np.unique(sizes):
+            index = np.flatnonzero(sizes == size)
+            group = [pending[i] for i in index] if index.shape[0] < len(pending) else pending
+            block = self._decode_group(group, int(size))
+            stamps[index], body[index] = block.stamp_ns, block.body
+            if not self.frame_id and block.frame_id:
+                self.frame_id = block.frame_id
+        self._stamps.append(stamps)
+        self._bodies.append(body)
+
+    def _decode_group(self, group: list[bytes], size: int) -> cdr.DecodedBlock:
+        joined = b''.join(group)
+        for frame_len in cdr.frame_id_bytes_for_size(size, self.body_f64):
+            block = cdr.decode_block(joined, frame_len, self.body_f64)
+            if block is not None:
+                return block
+        self.fallback_messages += len(group)
+        return _deserialise(group, self.msgtype, self.body_f64)
+
+    def finish(self) -> Series:
+        self._flush()
+        stamps = np.concatenate(self._stamps) if self._stamps else np.zeros(0, np.int64)
+        body = np.concatenate(self._bodies) if self._bodies else np.zeros((0, self.body_f64))
+        self._stamps, self._bodies = [], []
+        if self.msgtype == POSE_STAMPED:
+            return PoseSeries(stamps, self.frame_id, body[:, 0:3], body[:, 3:7])
+        return ImuSeries(stamps, self.frame_id, body[:, 0:4], body[:, 13:16], body[:, 25:28])
+
+
+def _deserialise(group: list[bytes], msgtype: str, body_f64: int) -> cdr.DecodedBlock:
+    """The generic (one object per message) path for payloads that break the fixed layout."""
+    store = _typestore()
+    stamps = np.empty(len(group), dtype=np.int64)
+    body = np.zeros((len(group), body_f64), dtype=np.float64)
+    frame_id = ''
+    for i, raw in enumerate(group):
+        msg = store.deserialize_cdr(raw, msgtype)
+        stamps[i] = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        frame_id = frame_id or str(msg.header.frame_id)
+        body[i] = _body_of(msg, msgtype)
+    return cdr.DecodedBlock(stamps, frame_id, body)
+
+
+def _body_of(msg: Any, msgtype: str) -> list[float]:
+    def xyz(v: Any) -> list[float]:
+        return [v.x, v.y, v.z]
+
+    def xyzw(q: Any) -> list[float]:
+        return [q.x, q.y, q.z, q.w]
+
+    if msgtype == POSE_STAMPED:
+        return xyz(msg.pose.position) + xyzw(msg.pose.orientation)
+    return (
+        xyzw(msg.orientation)
+        + list(msg.orientation_covariance)
+        + xyz(msg.angular_velocity)
+        + list(msg.angular_velocity_covariance)
+        + xyz(msg.linear_acceleration)
+        + list(msg.linear_acceleration_covariance)
+    )
+
+
+def _body_array(series: Series) -> NDArray[np.float64]:
+    n = len(series)
+    if isinstance(series, PoseSeries):
+        return np.hstack([series.position_m, series.orientation_xyzw])
+    body = np.zeros((n, cdr.IMU_BODY_F64), dtype=np.float64)
+    body[:, 0:4] = series.orientation_xyzw
+    body[:, 13:16] = series.angular_velocity_rad_s
+    body[:, 25:28] = series.linear_acceleration_m_s2
+    return body
+
+
+def write_bag(
+    path: Path,
+    series: Mapping[str, Series],
+    storage: str = 'sqlite3',
+    *,
+    progress: Progress | None = None,
+) -> None:
+    """Write the series as a new rosbag2 (``storage`` 'sqlite3' or 'mcap'), messages in time order.
+
+    The bag receive timestamp of every message is its header stamp. Covariances are written as
+    zeros ("unknown", REP 145). Refuses to overwrite an existing path.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    if storage not in STORAGES:
+        raise BagError(f'storage {storage!r} is not one of {", ".join(STORAGES)}')
+    path = Path(path)
+    if path.exists():
+        raise BagError(f'{path} exists already; write_bag does not overwrite')
+    plugin = StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
+    store = _typestore()
+    topics = list(series)
+    encoded = []
+    for topic in topics:
+        s = series[topic]
+        if not isinstance(s, (PoseSeries, ImuSeries)):
+            raise BagError(f'{topic}: cannot write {type(s).__name__}')
+        encoded.append(cdr.encode_block(s.stamp_ns, s.frame_id, _body_array(s)))
+    stamps = [series[t].stamp_ns for t in topics]
+    empty = np.zeros(0, np.int64)
+    all_stamps = np.concatenate([empty, *stamps])
+    which = np.concatenate([empty, *(np.full(len(s), i, np.int64) for i, s in enumerate(stamps))])
+    position = np.concatenate([empty, *(np.arange(len(s), dtype=np.int64) for s in stamps)])
+    order = np.argsort(all_stamps, kind='stable')
+    total = int(order.shape[0])
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        connections = [
+            writer.add_connection(t, series[t].msgtype, typestore=store) for t in topics
+        ]
+        views = [memoryview(payload) for payload, _ in encoded]
+        sizes = [size for _, size in encoded]
+        for done, (k, i, stamp) in enumerate(
+            zip(
+                which[order].tolist(),
+                position[order].tolist(),
+                all_stamps[order].tolist(),
+                strict=True,
+            ),
+            start=1,
+        ):
+            size = sizes[k]
+            writer.write(connections[k], stamp, views[k][i * size : (i + 1) * size])
+            if progress is not None and done % CHUNK_MESSAGES == 0:
+                progress(done, total)
+    if progress is not None:
+        progress(total, total)
