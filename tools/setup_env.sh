@@ -65,9 +65,8 @@ if ! stamp_ok tf2_msgs "$h" || ! "$venv/bin/python" -c 'import tf2_msgs.msg' 2>/
   npinc=$("$venv/bin/python" -c 'import numpy; print(numpy.get_include())')
   mkdir -p /opt/python/cp311-cp311/include /opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core \
     || fail "mkdir /opt/python/cp311-cp311 (needs write access to /opt)"
-  [ -e /opt/python/cp311-cp311/include/python3.11 ] || ln -s "$pyinc" /opt/python/cp311-cp311/include/python3.11
-  [ -e /opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include ] ||
-    ln -s "$npinc" /opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include
+  ln -sfn "$pyinc" /opt/python/cp311-cp311/include/python3.11
+  ln -sfn "$npinc" /opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include
   echo "setup_env: building tf2_msgs into $venv (about 10 s)"
   (cd "$work" && PATH="$venv/bin:$PATH" AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv" \
     "$venv/bin/colcon" build --merge-install --install-base "$venv" --base-paths src \
