@@ -1,0 +1,51 @@
+"""Checking and normalising segment orientation inputs shared by the kinematics functions."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+_MIN_NORM = 1e-9
+
+
+def normalized_or_nan(q: npt.ArrayLike, name: str) -> FloatArray:
+    """Unit quaternions (..., 4); samples with a zero or non-finite norm become NaN.
+
+    Offline sessions hold millions of samples: one bad sample must not cost the good ones, so
+    it yields NaN outputs for that sample only (the node rejects such messages on arrival).
+    """
+    arr = np.asarray(q, dtype=np.float64)
+    if arr.ndim == 0 or arr.shape[-1] != 4:
+        raise ValueError(
+            f'{name}: expected quaternions of shape (N, 4) in x, y, z, w order, '
+            f'got shape {arr.shape}'
+        )
+    norm = np.sqrt(np.einsum('...i,...i->...', arr, arr))
+    norm = np.where(norm >= _MIN_NORM, norm, np.nan)
+    out: FloatArray = arr / norm[..., None]
+    return out
+
+
+def segment_arrays(
+    segment_orientations: Mapping[str, npt.ArrayLike], segments: Iterable[str]
+) -> list[FloatArray]:
+    """The named segments' unit quaternions, all of one shape; clear errors otherwise."""
+    names = list(segments)
+    missing = [s for s in names if s not in segment_orientations]
+    if missing:
+        raise ValueError(
+            f'segment orientations missing for {missing} (got {sorted(segment_orientations)})'
+        )
+    arrays = [normalized_or_nan(segment_orientations[s], f'segment {s!r}') for s in names]
+    shapes = {a.shape for a in arrays}
+    if len(shapes) != 1:
+        detail = ', '.join(f'{s}: {a.shape}' for s, a in zip(names, arrays, strict=True))
+        raise ValueError(
+            f'segment orientations must have equal shapes (time-aligned), got {detail}'
+        )
+    return arrays

@@ -1,0 +1,246 @@
+"""Sensor-to-segment calibration: mounting rotations and the static N-pose (DESIGN.md §4).
+
+Quantities (quaternions x, y, z, w):
+
+- sensor orientation ``q_Wi_S``: what ``imu/data`` carries, the sensor frame S in the sensor's
+  own world Wi (ENU, z up). Sensors agree on gravity but not on heading.
+- mounting ``m = q_B_S``: the sensor frame in its segment frame B (config; default identity), so
+  q_Wi_B = q_Wi_S ⊗ m⁻¹.
+
+In the N-pose every segment frame equals arm_base. The calibration averages q_Wi_B over a static
+window and splits it (swing-twist about the world vertical) as n = T ⊗ S:
+
+- T, a rotation about z (the heading of arm_base in Wi), is removed on the left: this aligns the
+  sensors' differing headings;
+- S, a tilt about a horizontal axis, cannot be a heading difference (all worlds share gravity), so
+  it is a mounting error (or a not-quite-vertical N-pose) and is folded into the mounting:
+  m' = S ⊗ m.
+
+Afterwards q_arm_base_B(t) = T⁻¹ ⊗ q_Wi_S(t) ⊗ m'⁻¹, which is the identity in the N-pose.
+A rotation of the sensor about the segment's long axis (vertical in the N-pose) is not
+observable in one static pose (it looks like a heading offset); it must come from the mounting
+configuration. With a torso sensor, the arm segments are expressed relative to the torso:
+q_torso⁻¹ ⊗ q_B, so torso rotation does not move the arm frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from arm_tracking.geometry import quaternion as quat
+from arm_tracking.kinematics._inputs import normalized_or_nan
+from arm_tracking.kinematics.model import SEGMENTS
+
+FloatArray = NDArray[np.float64]
+
+TORSO = 'torso'
+#: Default largest allowed deviation of any window sample from the window's mean orientation.
+DEFAULT_MAX_SPREAD_RAD = 0.1
+
+
+class CalibrationError(ValueError):
+    """The N-pose window cannot calibrate: missing or invalid data, or the arm moved."""
+
+
+@dataclass(frozen=True)
+class SegmentCalibration:
+    """What the N-pose found for one segment."""
+
+    heading: FloatArray  # T: arm_base heading in the sensor's world (rotation about z)
+    mounting: FloatArray  # m' = S ⊗ m: effective sensor frame in the segment frame
+    heading_rad: float  # angle of T about +z, in (−π, π]
+    tilt_rad: float  # angle of S, the mounting correction found
+    max_rate_rad_s: float | None  # largest angular rate in the window (None if not given)
+    spread_rad: float  # largest deviation of a window sample from the mean
+    samples: int
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Maps sensor orientations to segment orientations in arm_base (module docstring)."""
+
+    segments: Mapping[str, SegmentCalibration] = field(default_factory=dict)
+
+    @classmethod
+    def identity(cls, mounting: Mapping[str, npt.ArrayLike] | None = None) -> Calibration:
+        """No N-pose: sensor worlds taken as arm_base; only the mounting rotations apply."""
+        mounts = _mountings(mounting, [*SEGMENTS, TORSO])
+        segs = {
+            name: SegmentCalibration(quat.identity(), mounts[name], 0.0, 0.0, None, 0.0, 0)
+            for name in mounts
+            if name in SEGMENTS or (mounting is not None and name in mounting)
+        }
+        return cls(segs)
+
+    @classmethod
+    def from_npose(
+        cls,
+        sensor_orientations: Mapping[str, npt.ArrayLike],
+        angular_rate_rad_s: Mapping[str, npt.ArrayLike] | None = None,
+        mounting: Mapping[str, npt.ArrayLike] | None = None,
+        max_rate_rad_s: float = 0.2,
+        *,
+        max_spread_rad: float = DEFAULT_MAX_SPREAD_RAD,
+    ) -> Calibration:
+        """Calibrate from a static N-pose window: (N, 4) sensor orientations per segment
+        ('upper_arm', 'forearm', 'hand', optional 'torso'), optionally (N, 3) angular rates.
+
+        Raises CalibrationError naming the segment when a segment is missing, has no valid
+        sample, turned faster than ``max_rate_rad_s`` or spread more than ``max_spread_rad``
+        from its mean orientation, or when its N-pose orientation is upside down (the mounting
+        rotation is wrong by about 180°).
+        """
+        missing = [s for s in SEGMENTS if s not in sensor_orientations]
+        if missing:
+            raise CalibrationError(
+                f'N-pose: no samples for segment(s) {missing} (got {sorted(sensor_orientations)})'
+            )
+        names = [s for s in (*SEGMENTS, TORSO) if s in sensor_orientations]
+        mounts = _mountings(mounting, names)
+        found: dict[str, SegmentCalibration] = {}
+        for name in names:
+            rates = None if angular_rate_rad_s is None else angular_rate_rad_s.get(name)
+            found[name] = _calibrate_segment(
+                name,
+                q_sensor=sensor_orientations[name],
+                rates=rates,
+                mounting=mounts[name],
+                max_rate_rad_s=max_rate_rad_s,
+                max_spread_rad=max_spread_rad,
+            )
+        return cls(found)
+
+    @property
+    def has_torso(self) -> bool:
+        return TORSO in self.segments
+
+    @property
+    def is_identity(self) -> bool:
+        return all(c.samples == 0 for c in self.segments.values())
+
+    def segment_orientations(
+        self, sensor_orientations: Mapping[str, npt.ArrayLike]
+    ) -> dict[str, FloatArray]:
+        """Segment orientations (N, 4) in arm_base for 'upper_arm', 'forearm', 'hand' (torso
+        removed when this calibration has one). Invalid samples become NaN."""
+        needed = [*SEGMENTS, TORSO] if self.has_torso else list(SEGMENTS)
+        missing = [s for s in needed if s not in sensor_orientations]
+        if missing:
+            raise ValueError(
+                f'sensor orientations missing for {missing} (got {sorted(sensor_orientations)})'
+            )
+        out = {s: self._segment(s, sensor_orientations[s]) for s in needed}
+        if self.has_torso:
+            torso_inv = quat.conjugate(out.pop(TORSO))
+            out = {s: quat.multiply(torso_inv, q) for s, q in out.items()}
+        return out
+
+    def _segment(self, name: str, q_sensor: npt.ArrayLike) -> FloatArray:
+        c = self.segments.get(name)
+        q = normalized_or_nan(q_sensor, f'sensor orientation {name!r}')
+        if c is None:
+            return q
+        return quat.multiply(
+            quat.multiply(quat.conjugate(c.heading), q), quat.conjugate(c.mounting)
+        )
+
+    def summary(self) -> str:
+        """One line per segment: heading offset, tilt correction, window motion."""
+        if self.is_identity:
+            return 'not calibrated (mounting rotations only)'
+        parts = []
+        for name, c in self.segments.items():
+            rate = '' if c.max_rate_rad_s is None else f', max rate {c.max_rate_rad_s:.3f} rad/s'
+            parts.append(
+                f'{name}: heading {np.degrees(c.heading_rad):+.1f} deg, tilt correction '
+                f'{np.degrees(c.tilt_rad):.1f} deg, spread {np.degrees(c.spread_rad):.2f} deg'
+                f'{rate}, {c.samples} samples'
+            )
+        return '; '.join(parts)
+
+
+def _mountings(
+    mounting: Mapping[str, npt.ArrayLike] | None, names: list[str]
+) -> dict[str, FloatArray]:
+    given = dict(mounting or {})
+    unknown = sorted(set(given) - {*SEGMENTS, TORSO})
+    if unknown:
+        raise CalibrationError(f'mounting rotations for unknown segment(s) {unknown}')
+    out = {}
+    for name in names:
+        try:
+            out[name] = quat.normalize(given.get(name, quat.identity()), f'mounting {name!r}')
+        except quat.QuaternionError as exc:
+            raise CalibrationError(str(exc)) from exc
+        if out[name].shape != (4,):
+            raise CalibrationError(
+                f'mounting {name!r}: expected one quaternion (4,), got shape {out[name].shape}'
+            )
+    return out
+
+
+def _calibrate_segment(
+    name: str,
+    *,
+    q_sensor: npt.ArrayLike,
+    rates: npt.ArrayLike | None,
+    mounting: FloatArray,
+    max_rate_rad_s: float,
+    max_spread_rad: float,
+) -> SegmentCalibration:
+    from scipy.spatial.transform import Rotation
+
+    q_all = normalized_or_nan(
+        np.atleast_2d(np.asarray(q_sensor, dtype=np.float64)), f'N-pose {name!r}'
+    )
+    valid = np.all(np.isfinite(q_all), axis=-1)
+    if not np.any(valid):
+        raise CalibrationError(
+            f'N-pose: segment {name!r} has no valid orientation sample '
+            f'({len(q_all)} received, all zero or NaN)'
+        )
+    q = q_all[valid]
+    max_rate = None
+    if rates is not None:
+        rate_norm = np.linalg.norm(np.atleast_2d(np.asarray(rates, dtype=np.float64)), axis=-1)
+        rate_norm = rate_norm[np.isfinite(rate_norm)]
+        if rate_norm.size:
+            max_rate = float(rate_norm.max())
+            if max_rate > max_rate_rad_s:
+                moving = float(np.mean(rate_norm > max_rate_rad_s))
+                raise CalibrationError(
+                    f'N-pose rejected: segment {name!r} moved, angular rate up to '
+                    f'{max_rate:.3f} rad/s (limit {max_rate_rad_s:.3f} rad/s, exceeded in '
+                    f'{100 * moving:.0f}% of {rate_norm.size} samples); hold still and retry'
+                )
+    mean = Rotation.from_quat(q).mean()
+    spread = float(np.max((Rotation.from_quat(q) * mean.inv()).magnitude()))
+    if spread > max_spread_rad:
+        raise CalibrationError(
+            f'N-pose rejected: segment {name!r} moved, orientation spread {np.degrees(spread):.1f}'
+            f' deg over the window (limit {np.degrees(max_spread_rad):.1f} deg); hold still and '
+            f'retry'
+        )
+    n = quat.multiply(mean.as_quat(), quat.conjugate(mounting))
+    zw = np.hypot(n[2], n[3])
+    if zw < 1e-6:
+        raise CalibrationError(
+            f'N-pose: segment {name!r} is upside down relative to gravity with the configured '
+            f'mounting {mounting.tolist()}; check its mounting rotation'
+        )
+    heading = quat.canonical(np.array([0.0, 0.0, n[2], n[3]]) / zw)
+    swing = quat.canonical(quat.multiply(quat.conjugate(heading), n))
+    return SegmentCalibration(
+        heading=heading,
+        mounting=quat.normalize(quat.multiply(swing, mounting)),
+        heading_rad=float(2.0 * np.arctan2(heading[2], heading[3])),
+        tilt_rad=float(2.0 * np.arccos(np.clip(abs(swing[3]), 0.0, 1.0))),
+        max_rate_rad_s=max_rate,
+        spread_rad=spread,
+        samples=len(q),
+    )
