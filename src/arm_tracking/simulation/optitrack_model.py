@@ -1,0 +1,245 @@
+"""Optical motion-capture model: what Motive reports for the joint rigid bodies.
+
+Motive has its own room frame (Y-up by default), related to the simulation's lab frame by a
+similarity transform ``p_motive = scale · R · p_lab + T`` (``Sim3``): the ground-plane
+calibration fixes the up axis (with a small levelling error), the yaw and origin are wherever the
+calibration square lay, and a wand-length error leaves a scale near 1.
+
+Its clock runs at its own rate with an offset (``ClockModel``): for one physical instant with IMU
+time ``t_imu`` (seconds since the session start) Motive stamps
+``t_motive = t_imu + offset_s + skew · t_imu``.
+
+Each joint carries a marker cluster (a rigid body whose pivot is the joint centre). Markers get
+sub-millimetre white noise, the rigid-body position is the true pivot plus the mean marker
+noise (what a cluster fit would return), and random occlusion gaps mark the body invalid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from arm_tracking.simulation.truth import ArmTruth
+
+FloatArray = NDArray[np.float64]
+
+# Motive's default Y-up axes from a Z-up lab frame: lab x → Motive z, lab y → x, lab z (up) → y.
+MOTIVE_Y_UP_FROM_Z_UP = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+# (rigid body name, streaming id, the body part its cluster sits on)
+RIGID_BODIES: tuple[tuple[str, int, str], ...] = (
+    ('shoulder', 1, 'torso'),
+    ('elbow', 2, 'upper_arm'),
+    ('wrist', 3, 'forearm'),
+)
+# Marker offsets from the pivot in the cluster's frame (m); asymmetric so the fit is unique.
+MARKER_OFFSETS_M = np.array(
+    [[0.03, 0.02, 0.0], [-0.025, 0.03, 0.01], [0.0, -0.035, 0.015], [0.02, -0.01, 0.04]]
+)
+NOISE_BLOCK_SAMPLES = 4096
+
+
+@dataclass(frozen=True)
+class Sim3:
+    """``p' = scale · R · p + translation``; ``rotation_xyzw`` is R."""
+
+    scale: float
+    rotation_xyzw: FloatArray
+    translation_m: FloatArray
+
+    @property
+    def rotation(self) -> Rotation:
+        return Rotation.from_quat(self.rotation_xyzw)
+
+    def apply(self, points_m: FloatArray) -> FloatArray:
+        return np.asarray(self.scale * self.rotation.apply(points_m) + self.translation_m)
+
+    def rotate(self, orientation_xyzw: FloatArray) -> FloatArray:
+        """Orientations expressed in the target frame (scale does not affect rotations)."""
+        return np.asarray((self.rotation * Rotation.from_quat(orientation_xyzw)).as_quat())
+
+    def then(self, rotation: Rotation) -> Sim3:
+        """This transform followed by a pure rotation of the target frame."""
+        return Sim3(
+            self.scale,
+            (rotation * self.rotation).as_quat(),
+            rotation.apply(self.translation_m),
+        )
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            'scale': float(self.scale),
+            'rotation_xyzw': [float(v) for v in self.rotation_xyzw],
+            'translation': [float(v) for v in self.translation_m],
+        }
+
+
+@dataclass(frozen=True)
+class ClockModel:
+    """``t_motive = t_imu + offset_s + skew · t_imu`` (seconds since the session start)."""
+
+    offset_s: float
+    skew: float
+
+    def motive_time(self, t_imu_s: FloatArray) -> FloatArray:
+        return np.asarray(t_imu_s) * (1.0 + self.skew) + self.offset_s
+
+    def imu_time(self, t_motive_s: FloatArray) -> FloatArray:
+        return (np.asarray(t_motive_s) - self.offset_s) / (1.0 + self.skew)
+
+
+@dataclass(frozen=True)
+class OptiTrackConfig:
+    """Rate and error magnitudes. ``None`` fields are drawn from the seed."""
+
+    rate_hz: float = 240.0
+    marker_noise_m: float = 0.0003
+    orientation_noise_rad: float = 0.004
+    occlusions_per_min: float = 3.0  # per rigid body
+    occlusion_median_s: float = 0.25
+    scale: float | None = None  # default: 1 + U(−0.004, 0.004)
+    offset_s: float | None = None  # default: U(0.02, 0.08)
+    skew: float | None = None  # default: U(−100, 100) ppm
+    levelling_error_rad: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not 30.0 <= self.rate_hz <= 1000.0:
+            raise ValueError(f'OptiTrack rate_hz {self.rate_hz} outside [30, 1000] Hz')
+
+
+@dataclass(frozen=True)
+class RigidBodyTrack:
+    """One rigid body over a block of frames, in Motive's frame (metres)."""
+
+    name: str
+    id: int
+    position_m: FloatArray
+    orientation_xyzw: FloatArray
+    tracking_valid: NDArray[np.bool_]
+    markers_m: FloatArray  # (N, K, 3)
+    true_position_m: FloatArray
+
+
+@dataclass(frozen=True)
+class OptiTrackSamples:
+    t_s: FloatArray  # Motive clock, seconds since the session start
+    bodies: dict[str, RigidBodyTrack]
+
+
+class OptiTrackModel:
+    """The rigid bodies of ``RIGID_BODIES`` for ``truth``, seen through ``to_motive``."""
+
+    def __init__(self, truth: ArmTruth, config: OptiTrackConfig, seed: int) -> None:
+        self.truth = truth
+        self.config = config
+        self._seed = seed
+        rng = np.random.default_rng([seed, 0x6F7074])  # 'opt'
+        scale = config.scale if config.scale is not None else 1.0 + rng.uniform(-0.004, 0.004)
+        tilt = Rotation.from_rotvec(np.append(rng.normal(0.0, config.levelling_error_rad, 2), 0.0))
+        yaw = Rotation.from_euler('z', rng.uniform(-np.pi, np.pi))
+        rotation = Rotation.from_matrix(MOTIVE_Y_UP_FROM_Z_UP) * tilt * yaw
+        # The subject stands somewhere in the capture volume, shoulder ~1.4 m above the floor.
+        translation = np.array(
+            [rng.uniform(-1.5, 1.5), 1.4 + rng.uniform(-0.1, 0.1), rng.uniform(-1.5, 1.5)]
+        )
+        self.to_motive = Sim3(float(scale), rotation.as_quat(), translation)
+        offset = config.offset_s if config.offset_s is not None else rng.uniform(0.02, 0.08)
+        skew = config.skew if config.skew is not None else rng.uniform(-1e-4, 1e-4)
+        self.clock = ClockModel(float(offset), float(skew))
+        duration = truth.motion.config.duration_s
+        self.occlusions = {
+            name: _occlusion_intervals(
+                np.random.default_rng([seed, 0x6F6363, body_id]),
+                truth.motion.config.npose_s,
+                duration,
+                config.occlusions_per_min,
+                config.occlusion_median_s,
+            )
+            for name, body_id, _ in RIGID_BODIES
+        }
+
+    def frame_range(self) -> tuple[int, int]:
+        """(first frame index, frame count) of the frames whose instant lies in the session."""
+        first = int(np.ceil(self.clock.offset_s * self.config.rate_hz))
+        end_motive = float(self.clock.motive_time(np.array(self.truth.motion.config.duration_s)))
+        return first, int(np.floor(end_motive * self.config.rate_hz)) - first + 1
+
+    def sample(self, first_index: int, count: int) -> OptiTrackSamples:
+        """Motive frames ``first_index … first_index + count − 1`` (frame k at k / rate_hz)."""
+        t_motive = np.arange(first_index, first_index + count) / self.config.rate_hz
+        t = self.clock.imu_time(t_motive)
+        return OptiTrackSamples(t_motive, self.bodies_at(t, first_index))
+
+    def bodies_at(self, t_imu_s: FloatArray, first_index: int = 0) -> dict[str, RigidBodyTrack]:
+        """All rigid bodies at physical instants ``t_imu_s`` (IMU clock)."""
+        c = self.config
+        joints = self.truth.joint_positions_lab(t_imu_s)
+        poses = self.truth.segment_poses_lab(t_imu_s)
+        frames = {**{s: Rotation.from_quat(q) for s, q in poses.orientation_xyzw.items()}}
+        frames['torso'] = self.truth.torso_rotation(t_imu_s)
+        out: dict[str, RigidBodyTrack] = {}
+        n = len(t_imu_s)
+        for name, body_id, part in RIGID_BODIES:
+            noise = self._white(body_id, first_index, n, 3 * len(MARKER_OFFSETS_M) + 3)
+            marker_noise = noise[:, :-3].reshape(n, len(MARKER_OFFSETS_M), 3) * c.marker_noise_m
+            pivot = self.to_motive.apply(joints[name])
+            body = self.to_motive.rotation * frames[part]
+            markers = np.stack(
+                [pivot + self.to_motive.scale * body.apply(off) for off in MARKER_OFFSETS_M],
+                axis=1,
+            )
+            noisy_orientation = body * Rotation.from_rotvec(
+                noise[:, -3:] * c.orientation_noise_rad
+            )
+            valid = ~_inside(t_imu_s, self.occlusions[name])
+            out[name] = RigidBodyTrack(
+                name=name,
+                id=body_id,
+                position_m=pivot + marker_noise.mean(axis=1),
+                orientation_xyzw=noisy_orientation.as_quat(),
+                tracking_valid=valid,
+                markers_m=markers + marker_noise,
+                true_position_m=pivot,
+            )
+        return out
+
+    def _white(self, body_id: int, first_index: int, count: int, dims: int) -> FloatArray:
+        b0 = first_index // NOISE_BLOCK_SAMPLES
+        b1 = (first_index + max(count, 1) - 1) // NOISE_BLOCK_SAMPLES
+        blocks = [
+            np.random.default_rng([self._seed, 0x6D6B72, body_id, b]).standard_normal(
+                (NOISE_BLOCK_SAMPLES, dims)
+            )
+            for b in range(b0, b1 + 1)
+        ]
+        start = first_index - b0 * NOISE_BLOCK_SAMPLES
+        return np.concatenate(blocks)[start : start + count]
+
+
+def _occlusion_intervals(
+    rng: np.random.Generator, start_s: float, end_s: float, per_min: float, median_s: float
+) -> FloatArray:
+    """(M, 2) [begin, end) seconds of occlusion gaps: Poisson starts, log-normal lengths."""
+    if per_min <= 0.0:
+        return np.zeros((0, 2))
+    gaps = []
+    t = start_s
+    while True:
+        t += float(rng.exponential(60.0 / per_min))
+        if t >= end_s:
+            break
+        length = float(np.clip(median_s * np.exp(rng.normal(0.0, 0.6)), 0.03, 1.5))
+        gaps.append((t, t + length))
+        t += length
+    return np.asarray(gaps, dtype=np.float64).reshape(-1, 2)
+
+
+def _inside(t_s: FloatArray, intervals: FloatArray) -> NDArray[np.bool_]:
+    if len(intervals) == 0:
+        return np.zeros(len(t_s), dtype=bool)
+    i = np.searchsorted(intervals[:, 0], t_s, side='right') - 1
+    inside = (i >= 0) & (t_s < intervals[np.clip(i, 0, None), 1])
+    return np.asarray(inside, dtype=bool)

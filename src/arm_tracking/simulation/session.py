@@ -1,0 +1,285 @@
+"""A complete simulated recording session: motion, three (or four) IMUs, OptiTrack, ground truth.
+
+``simulate_session(SessionConfig(...))`` builds everything from one seed; ``Session.to_series()``
+gives the rosbag2 topics exactly as the live nodes would record them (raw ``/<segment>/imu/data``
+and ``/optitrack/rigid_bodies/<joint>/pose``), and ``Session.ground_truth()`` what an evaluation
+should recover (DESIGN.md §5 conventions):
+
+- spatial: ``p_optitrack = scale · R · p_arm_base + T`` for the bag's ``optitrack`` frame;
+- temporal: ``t_optitrack = t_imu + offset_s + skew · (t_imu − t0)``, ``t0`` the first IMU stamp;
+- joint positions: true shoulder / elbow / wrist / hand_tip in ``arm_base`` at the IMU stamps
+  and in ``optitrack`` (noise-free) at the OptiTrack stamps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from arm_tracking.kinematics import ArmModel
+from arm_tracking.simulation.imu_model import ImuErrorConfig, ImuSamples, ImuSensorModel
+from arm_tracking.simulation.motion import MotionConfig, generate_motion
+from arm_tracking.simulation.optitrack_model import (
+    MOTIVE_Y_UP_FROM_Z_UP,
+    RIGID_BODIES,
+    ClockModel,
+    OptiTrackConfig,
+    OptiTrackModel,
+    OptiTrackSamples,
+    Sim3,
+)
+from arm_tracking.simulation.truth import ArmTruth
+
+FloatArray = NDArray[np.float64]
+
+GROUND_TRUTH_SCHEMA = 'arm_tracking.ground_truth/1'
+GROUND_TRUTH_JSON = 'ground_truth.json'
+GROUND_TRUTH_NPZ = 'ground_truth.npz'
+DEFAULT_EPOCH_NS = 1_700_000_000_000_000_000  # fixed so a seed always gives the same bag
+CHUNK_SAMPLES = 4096
+LIMB_SEGMENTS = ('upper_arm', 'forearm', 'hand')
+JOINT_KEYS = ('shoulder', 'elbow', 'wrist', 'hand_tip')
+OPTITRACK_FRAMES = ('y_up', 'z_up')
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """Everything that defines a session. ``optitrack_frame`` is the frame of the bag's
+    ``optitrack`` poses: 'y_up' as Motive streams them, or 'z_up' as the NatNet bridge
+    publishes them with ``up_axis: z`` (x_ros = z_motive, y_ros = x_motive, z_ros = y_motive)."""
+
+    duration_s: float = 30.0
+    seed: int = 0
+    speed: str = 'mixed'
+    imu_rate_hz: float = 400.0
+    magnetometer: bool = True
+    soft_tissue: bool = False
+    torso: bool = False
+    arm: ArmModel = field(default_factory=ArmModel)
+    imu_errors: ImuErrorConfig = field(default_factory=ImuErrorConfig)
+    optitrack: OptiTrackConfig = field(default_factory=OptiTrackConfig)
+    optitrack_frame: str = 'z_up'
+    npose_s: float = 3.0
+    epoch_ns: int = DEFAULT_EPOCH_NS
+
+    def __post_init__(self) -> None:
+        if self.optitrack_frame not in OPTITRACK_FRAMES:
+            raise ValueError(f'optitrack_frame {self.optitrack_frame!r} not in {OPTITRACK_FRAMES}')
+        if not 10.0 <= self.imu_rate_hz <= 2000.0:
+            raise ValueError(f'imu_rate_hz {self.imu_rate_hz} outside [10, 2000] Hz')
+
+    @property
+    def segments(self) -> tuple[str, ...]:
+        return (*LIMB_SEGMENTS, 'torso') if self.torso else LIMB_SEGMENTS
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What an evaluation of the session should recover, plus the true trajectories."""
+
+    spatial: Sim3  # arm_base (at the session start) -> the bag's optitrack frame
+    motive_spatial: Sim3  # arm_base -> Motive's own (Y-up) frame
+    clock: ClockModel
+    imu_stamp_ns: NDArray[np.int64]
+    joint_positions_arm_base_m: dict[str, FloatArray]  # at imu_stamp_ns
+    joint_angles_rad: FloatArray  # (N, 7) at imu_stamp_ns, kinematics JOINT_NAMES order
+    optitrack_stamp_ns: NDArray[np.int64]
+    joint_positions_optitrack_m: dict[str, FloatArray]  # noise-free, at optitrack_stamp_ns
+    mounting_xyzw: dict[str, FloatArray]  # true segment -> sensor rotations
+    heading_offset_rad: dict[str, float]  # each sensor's heading reference error at t = 0
+    heading_drift_rad_s: dict[str, float]
+
+
+class Session:
+    """A seeded session; IMU and OptiTrack data are produced in chunks on demand."""
+
+    def __init__(self, config: SessionConfig) -> None:
+        self.config = config
+        self.motion = generate_motion(
+            MotionConfig(
+                duration_s=config.duration_s,
+                seed=config.seed,
+                speed=config.speed,
+                npose_s=config.npose_s,
+                torso=config.torso,
+            )
+        )
+        self.truth = ArmTruth(config.arm, self.motion)
+        errors = dataclasses.replace(
+            config.imu_errors, magnetometer=config.magnetometer, soft_tissue=config.soft_tissue
+        )
+        heading = float(np.random.default_rng([config.seed, 0x68647]).uniform(-np.pi, np.pi))
+        self.imus = {
+            s: ImuSensorModel(self.truth, s, errors, seed=config.seed, subject_heading_rad=heading)
+            for s in config.segments
+        }
+        self.optitrack = OptiTrackModel(self.truth, config.optitrack, config.seed)
+        bag_rotation = (
+            Rotation.identity()
+            if config.optitrack_frame == 'y_up'
+            else Rotation.from_matrix(MOTIVE_Y_UP_FROM_Z_UP).inv()
+        )
+        self.bag_from_motive = bag_rotation
+        self.spatial = self.optitrack.to_motive.then(bag_rotation)
+
+    @property
+    def imu_count(self) -> int:
+        return int(np.floor(self.config.duration_s * self.config.imu_rate_hz)) + 1
+
+    def imu_samples(
+        self, segment: str, first_index: int = 0, count: int | None = None
+    ) -> ImuSamples:
+        count = self.imu_count - first_index if count is None else count
+        return self.imus[segment].sample(first_index, count, self.config.imu_rate_hz)
+
+    def optitrack_samples(self, first_index: int, count: int) -> OptiTrackSamples:
+        return self.optitrack.sample(first_index, count)
+
+    def _chunks(self, first: int, count: int) -> Iterator[tuple[int, int]]:
+        for start in range(first, first + count, CHUNK_SAMPLES):
+            yield start, min(CHUNK_SAMPLES, first + count - start)
+
+    def to_series(self) -> dict[str, Any]:
+        """Bag topics -> ``arm_tracking.bagio`` series (raw IMU data and OptiTrack poses)."""
+        from arm_tracking.bagio import ImuSeries, PoseSeries
+
+        series: dict[str, Any] = {}
+        epoch = self.config.epoch_ns
+        for segment in self.config.segments:
+            parts = [self.imu_samples(segment, a, n) for a, n in self._chunks(0, self.imu_count)]
+            t = np.concatenate([p.t_s for p in parts])
+            series[f'/{segment}/imu/data'] = ImuSeries(
+                stamp_ns=epoch + np.round(t * 1e9).astype(np.int64),
+                frame_id=f'{segment}_imu',
+                orientation_xyzw=np.concatenate([p.orientation_xyzw for p in parts]),
+                angular_velocity_rad_s=np.concatenate([p.angular_velocity_rad_s for p in parts]),
+                linear_acceleration_m_s2=np.concatenate(
+                    [p.linear_acceleration_m_s2 for p in parts]
+                ),
+            )
+        first, count = self.optitrack.frame_range()
+        frames = [self.optitrack_samples(a, n) for a, n in self._chunks(first, count)]
+        t_motive = np.concatenate([f.t_s for f in frames])
+        stamps = epoch + np.round(t_motive * 1e9).astype(np.int64)
+        for name, _, _ in RIGID_BODIES:
+            tracks = [f.bodies[name] for f in frames]
+            valid = np.concatenate([b.tracking_valid for b in tracks])
+            position = self.bag_from_motive.apply(np.concatenate([b.position_m for b in tracks]))
+            orientation = (
+                self.bag_from_motive
+                * Rotation.from_quat(np.concatenate([b.orientation_xyzw for b in tracks]))
+            ).as_quat()
+            series[f'/optitrack/rigid_bodies/{name}/pose'] = PoseSeries(
+                stamp_ns=stamps[valid],
+                frame_id='optitrack',
+                position_m=position[valid],
+                orientation_xyzw=orientation[valid],
+            )
+        return series
+
+    def ground_truth(self) -> GroundTruth:
+        epoch = self.config.epoch_ns
+        t_imu = np.arange(self.imu_count) / self.config.imu_rate_hz
+        first, count = self.optitrack.frame_range()
+        t_motive = np.arange(first, first + count) / self.optitrack.config.rate_hz
+        t_instant = self.optitrack.clock.imu_time(t_motive)
+        in_optitrack = self.truth.joint_positions_lab(t_instant)
+        return GroundTruth(
+            spatial=self.spatial,
+            motive_spatial=self.optitrack.to_motive,
+            clock=self.optitrack.clock,
+            imu_stamp_ns=epoch + np.round(t_imu * 1e9).astype(np.int64),
+            joint_positions_arm_base_m=self.truth.joint_positions_arm_base(t_imu),
+            joint_angles_rad=self.truth.joint_angles_rad(t_imu),
+            optitrack_stamp_ns=epoch + np.round(t_motive * 1e9).astype(np.int64),
+            joint_positions_optitrack_m={
+                k: self.spatial.apply(p) for k, p in in_optitrack.items()
+            },
+            mounting_xyzw={s: m.mounting.as_quat() for s, m in self.imus.items()},
+            heading_offset_rad={s: m.heading_offset_rad for s, m in self.imus.items()},
+            heading_drift_rad_s={s: m.heading_drift_rad_s for s, m in self.imus.items()},
+        )
+
+
+def simulate_session(config: SessionConfig) -> Session:
+    return Session(config)
+
+
+def ground_truth_summary(session: Session, truth: GroundTruth) -> dict[str, Any]:
+    """The JSON side of the ground truth (schema ``arm_tracking.ground_truth/1``)."""
+    c = session.config
+    return {
+        'schema': GROUND_TRUTH_SCHEMA,
+        'seed': c.seed,
+        'duration_s': c.duration_s,
+        'speed': c.speed,
+        'magnetometer': c.magnetometer,
+        'soft_tissue': c.soft_tissue,
+        'torso': c.torso,
+        'imu_rate_hz': c.imu_rate_hz,
+        'optitrack_rate_hz': session.optitrack.config.rate_hz,
+        'optitrack_frame': c.optitrack_frame,
+        'npose_s': c.npose_s,
+        'arm': dataclasses.asdict(c.arm),
+        'spatial': truth.spatial.as_dict(),
+        'motive_spatial': truth.motive_spatial.as_dict(),
+        'temporal': {
+            'offset_s': truth.clock.offset_s,
+            'skew': truth.clock.skew,
+            'reference_stamp_ns': int(truth.imu_stamp_ns[0]),
+        },
+        'imus': {
+            s: {
+                'frame_id': f'{s}_imu',
+                'mounting_xyzw': [float(v) for v in truth.mounting_xyzw[s]],
+                'heading_offset_rad': truth.heading_offset_rad[s],
+                'heading_drift_rad_s': truth.heading_drift_rad_s[s],
+            }
+            for s in c.segments
+        },
+        'movements': [{'start_s': t, 'name': n} for t, n in session.motion.movements],
+        'arrays': GROUND_TRUTH_NPZ,
+    }
+
+
+def write_ground_truth(session: Session, directory: Path) -> tuple[Path, Path]:
+    """Writes ``ground_truth.json`` and ``ground_truth.npz`` into ``directory``.
+
+    npz arrays: ``imu_stamp_ns``, ``joint_angles_rad`` and ``arm_base/<joint>`` (N, 3) at the IMU
+    stamps; ``optitrack_stamp_ns`` and ``optitrack/<joint>`` (M, 3) noise-free at the OptiTrack
+    stamps (all frames, also those hidden by occlusion in the bag).
+    """
+    truth = session.ground_truth()
+    directory.mkdir(parents=True, exist_ok=True)
+    json_path = directory / GROUND_TRUTH_JSON
+    npz_path = directory / GROUND_TRUTH_NPZ
+    json_path.write_text(json.dumps(ground_truth_summary(session, truth), indent=2) + '\n')
+    arrays: dict[str, NDArray[Any]] = {
+        'imu_stamp_ns': truth.imu_stamp_ns,
+        'joint_angles_rad': truth.joint_angles_rad,
+        'optitrack_stamp_ns': truth.optitrack_stamp_ns,
+    }
+    for joint in JOINT_KEYS:
+        arrays[f'arm_base/{joint}'] = truth.joint_positions_arm_base_m[joint]
+        arrays[f'optitrack/{joint}'] = truth.joint_positions_optitrack_m[joint]
+    np.savez_compressed(npz_path, **arrays)  # type: ignore[arg-type]
+    return json_path, npz_path
+
+
+def read_ground_truth(directory: Path) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+    """The JSON summary and the npz arrays written by ``write_ground_truth``."""
+    json_path = directory / GROUND_TRUTH_JSON
+    if not json_path.is_file():
+        raise FileNotFoundError(f'{json_path}: no ground truth (written by arm-tracking simulate)')
+    summary = json.loads(json_path.read_text())
+    with np.load(directory / GROUND_TRUTH_NPZ) as data:
+        arrays = {k: data[k] for k in data.files}
+    return summary, arrays
