@@ -1,14 +1,84 @@
-"""Placeholder until its issue lands."""
+"""Write a simulated session as a rosbag2, with its ground truth beside it.
+
+The bag holds what the live system records: raw ``/<segment>/imu/data`` (sensor_msgs/Imu in
+``<segment>_imu``, orientation, angular rate and specific force) for upper_arm, forearm, hand
+(and torso with --torso), and ``/optitrack/rigid_bodies/<joint>/pose`` (geometry_msgs/PoseStamped
+in ``optitrack``, Z-up as the NatNet bridge publishes it; occluded frames are absent).
+
+Ground truth goes into the bag directory: ``ground_truth.json`` (the true Sim(3) arm_base →
+optitrack as ``spatial`` with the metrics.json conventions, the true clock ``temporal.offset_s``
+and ``skew``, mountings, heading errors, the motion's movements) and ``ground_truth.npz`` (true
+joint positions and angles over time). ``arm-tracking evaluate BAG`` reads only the bag.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from arm_tracking.simulation.motion import SPEEDS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    del parser
+    parser.add_argument('--out', type=Path, required=True, help='bag directory to create')
+    parser.add_argument('--duration', type=float, default=30.0, help='seconds (default 30)')
+    parser.add_argument('--seed', type=int, default=0, help='random seed (default 0)')
+    parser.add_argument('--speed', choices=SPEEDS, default='mixed', help='motion speed')
+    parser.add_argument('--imu-rate', type=float, default=400.0, help='IMU rate, Hz (400)')
+    parser.add_argument(
+        '--optitrack-rate', type=float, default=240.0, help='OptiTrack rate, Hz (240)'
+    )
+    parser.add_argument(
+        '--no-magnetometer',
+        action='store_true',
+        help='IMUs without magnetic heading: arbitrary, drifting yaw per sensor',
+    )
+    parser.add_argument(
+        '--soft-tissue', action='store_true', help='add soft-tissue artefact to the IMUs'
+    )
+    parser.add_argument('--torso', action='store_true', help='trunk sway and a torso IMU')
+    parser.add_argument(
+        '--storage', choices=('sqlite3', 'mcap'), default='sqlite3', help='rosbag2 storage'
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    del args
-    raise SystemExit('not implemented yet')
+    from arm_tracking.bagio import BagError, write_bag
+    from arm_tracking.simulation.optitrack_model import OptiTrackConfig
+    from arm_tracking.simulation.session import SessionConfig, simulate_session, write_ground_truth
+
+    out: Path = args.out
+    if out.exists():
+        print(f'arm-tracking simulate: {out} exists already; choose a new --out', file=sys.stderr)
+        return 2
+    try:
+        config = SessionConfig(
+            duration_s=args.duration,
+            seed=args.seed,
+            speed=args.speed,
+            imu_rate_hz=args.imu_rate,
+            magnetometer=not args.no_magnetometer,
+            soft_tissue=args.soft_tissue,
+            torso=args.torso,
+            optitrack=OptiTrackConfig(rate_hz=args.optitrack_rate),
+        )
+        session = simulate_session(config)
+    except ValueError as exc:
+        print(f'arm-tracking simulate: {exc}', file=sys.stderr)
+        return 2
+    series = session.to_series()
+    try:
+        write_bag(out, series, storage=args.storage)
+    except BagError as exc:
+        print(f'arm-tracking simulate: {exc}', file=sys.stderr)
+        return 1
+    json_path, npz_path = write_ground_truth(session, out)
+    truth = session.ground_truth()
+    counts = ', '.join(f'{topic} {len(s)}' for topic, s in series.items())
+    print(f'wrote {out} ({config.duration_s:g} s, seed {config.seed}): {counts}')
+    print(
+        f'ground truth: {json_path.name}, {npz_path.name} — scale {truth.spatial.scale:.5f}, '
+        f'clock offset {truth.clock.offset_s * 1e3:.2f} ms, skew {truth.clock.skew * 1e6:.1f} ppm'
+    )
+    return 0
