@@ -76,7 +76,7 @@ def test_pronation_leaves_the_wrist_in_place_and_turns_the_thumb_medially(mode):
     a, b = positions(base, mode), positions(pronated, mode)
     np.testing.assert_allclose(b['wrist'], a['wrist'], atol=1e-15)
     np.testing.assert_allclose(b['elbow'], a['elbow'], atol=1e-15)
-    # In the N-pose the thumb points forward (+x); 90° pronation turns it to +y (medial, right arm).
+    # The thumb points forward (+x) in the N-pose; 90° pronation turns it medially (+y, right).
     hand = segment_orientations_from_angles(MODEL, pose(elbow_pronation=90))['hand'][0]
     np.testing.assert_allclose(quat.rotate(hand, [1.0, 0.0, 0.0]), [0, 1, 0], atol=1e-15)
 
