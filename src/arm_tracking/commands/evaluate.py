@@ -1,14 +1,177 @@
-"""Placeholder until its issue lands."""
+"""Offline evaluation of a rosbag2 against OptiTrack (DESIGN.md sections 5 and 6).
+
+The bag holds ``/arm/<joint>/pose`` topics, or raw ``/<segment>/imu/data`` (the kinematics then
+run offline with the config's model and calibration window), plus the OptiTrack rigid-body
+topics. Prints a summary table on stdout, progress on stderr, and writes the results folder
+(metrics.json, errors.csv, plots, report.md, tum/). Exit codes: 0 ok, 1 evaluation impossible
+(the message says why), 2 bad arguments or configuration.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    del parser
+    from arm_tracking.evaluation import SPATIAL_METHODS, TEMPORAL_METHODS
+
+    parser.add_argument('bag', type=Path, help='rosbag2 directory (sqlite3 or mcap)')
+    parser.add_argument(
+        '--config',
+        type=Path,
+        default=None,
+        help='evaluation YAML (default: the package config/evaluate.yaml)',
+    )
+    parser.add_argument(
+        '--out',
+        type=Path,
+        default=None,
+        help='results folder (default: <bag>_evaluation beside the bag)',
+    )
+    parser.add_argument(
+        '--spatial',
+        choices=SPATIAL_METHODS,
+        default=None,
+        help='spatial alignment method (overrides the config)',
+    )
+    parser.add_argument(
+        '--temporal',
+        choices=TEMPORAL_METHODS,
+        default=None,
+        help='temporal alignment method (overrides the config)',
+    )
+    parser.add_argument(
+        '--fit-window',
+        type=float,
+        nargs=2,
+        metavar=('START_S', 'END_S'),
+        default=None,
+        help='fit the transform on this window (s from the start) and score the rest',
+    )
+    parser.add_argument(
+        '--gap-limit',
+        type=float,
+        default=None,
+        metavar='S',
+        help='longest sample gap interpolated across, s (overrides the config)',
+    )
+    parser.add_argument(
+        '--max-offset',
+        type=float,
+        default=None,
+        metavar='S',
+        help='largest clock offset searched, s (overrides the config)',
+    )
+    parser.add_argument('--skew', action='store_true', help='estimate clock skew too (xcorr)')
+    parser.add_argument(
+        '--three-point-time',
+        type=float,
+        default=None,
+        metavar='S',
+        help='three-point: use the single frame at this time (s from start)',
+    )
+    parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+
+
+class ProgressBar:
+    """A one-line progress bar on a terminal (or sparse lines when stderr is not a tty)."""
+
+    def __init__(self, stream: TextIO, label: str) -> None:
+        self._stream = stream
+        self._label = label
+        self._tty = stream.isatty()
+        self._last = -1.0
+        self._started = time.monotonic()
+
+    def __call__(self, done: int, total: int) -> None:
+        fraction = done / total if total else 1.0
+        now = time.monotonic()
+        if self._tty:
+            if now - self._last < 0.1 and done < total:
+                return
+            width = 30
+            filled = int(fraction * width)
+            self._stream.write(
+                f'\r{self._label} [{"#" * filled}{"." * (width - filled)}] '
+                f'{fraction * 100:5.1f}% {done}/{total} msgs'
+            )
+            if done >= total:
+                self._stream.write('\n')
+        else:
+            if now - self._last < 5.0 and done < total:
+                return
+            self._stream.write(f'{self._label}: {done}/{total} messages\n')
+        self._last = now
+        self._stream.flush()
+
+
+def _config(args: argparse.Namespace) -> Any:
+    from dataclasses import replace
+
+    from arm_tracking.evaluation import EvaluationConfig
+
+    config = EvaluationConfig.from_yaml(args.config)
+    changes: dict[str, Any] = {}
+    if args.fit_window is not None:
+        changes['fit_window_s'] = tuple(args.fit_window)
+    if args.gap_limit is not None:
+        changes['gap_limit_s'] = args.gap_limit
+    if args.no_plots:
+        changes['plots'] = False
+    temporal = config.temporal
+    if args.max_offset is not None:
+        temporal = replace(temporal, max_offset_s=args.max_offset)
+    if args.skew:
+        temporal = replace(temporal, estimate_skew=True)
+    spatial = config.spatial
+    if args.three_point_time is not None:
+        spatial = replace(spatial, three_point_time_s=args.three_point_time)
+    config = replace(config, temporal=temporal, spatial=spatial, **changes)
+    config.validate('command line')
+    return config
+
+
+def summary_table(metrics: dict[str, Any]) -> str:
+    """The per-joint RMSE table printed on stdout (mm)."""
+    t, s = metrics['temporal'], metrics['spatial']
+    lines = [
+        f'temporal {t["method"]}: offset {t["offset_s"] * 1e3:.3f} ms, skew {t["skew"] * 1e6:.2f} '
+        f'ppm; spatial {s["method"]}: scale {s["scale"]:.5f}',
+        f'{"joint":<10}{"n":>8}{"rmse_x":>9}{"rmse_y":>9}{"rmse_z":>9}{"rmse":>9}{"p95":>9}'
+        f'{"max":>9}  [mm]',
+    ]
+    for joint, j in metrics['joints'].items():
+        r = j['rmse']
+        lines.append(
+            f'{joint:<10}{j["n"]:>8}{r["x"] * 1e3:>9.2f}{r["y"] * 1e3:>9.2f}{r["z"] * 1e3:>9.2f}'
+            f'{r["norm"] * 1e3:>9.2f}{j["p95_norm"] * 1e3:>9.2f}'
+            f'{j["max_abs"]["norm"] * 1e3:>9.2f}'
+        )
+    return '\n'.join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    del args
-    raise SystemExit('not implemented yet')
+    from arm_tracking.evaluation import EvaluationError, evaluate_bag
+
+    prog = 'arm-tracking evaluate'
+    try:
+        config = _config(args)
+    except EvaluationError as exc:
+        print(f'{prog}: {exc}', file=sys.stderr)
+        return 2
+    bag: Path = args.bag
+    out: Path = args.out or bag.with_name(bag.name.rstrip('/') + '_evaluation')
+    progress = None if args.quiet else ProgressBar(sys.stderr, f'reading {bag.name}')
+    try:
+        result = evaluate_bag(bag, config, out, progress=progress)
+    except EvaluationError as exc:
+        print(f'{prog}: {exc}', file=sys.stderr)
+        return 1
+    print(summary_table(result.metrics))
+    print(f'results: {out}')
+    return 0

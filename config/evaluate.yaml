@@ -1,0 +1,55 @@
+# Offline evaluation settings for `arm-tracking evaluate BAG [--config this.yaml]`.
+# Every key is optional; the values below are the defaults. Lengths in metres, times in seconds.
+# Conventions (DESIGN.md section 5): p_optitrack = scale * R * p_arm_base + T;
+# t_optitrack = t_imu + offset_s + skew * (t_imu - first IMU-side stamp); error = estimate - OptiTrack.
+
+# Where the IMU-side joint positions come from: 'pose' (/arm/<joint>/pose topics), 'imu' (raw
+# /<segment>/imu/data through the kinematics offline) or 'auto' (pose topics if all present).
+estimate_source: auto
+
+# Joint name -> IMU-side pose topic (estimate) and OptiTrack reference. A reference is a
+# PoseStamped topic (rigid body), or 'csv:<rigid body name>' to read it from reference_csv.
+joints:
+  shoulder: {estimate: /arm/shoulder/pose, reference: /optitrack/rigid_bodies/shoulder/pose}
+  elbow: {estimate: /arm/elbow/pose, reference: /optitrack/rigid_bodies/elbow/pose}
+  wrist: {estimate: /arm/wrist/pose, reference: /optitrack/rigid_bodies/wrist/pose}
+
+# A Motive CSV export (rigid body positions) used as ground truth for 'csv:' references; its take
+# time 0 is placed at the first IMU-side stamp, so use temporal xcorr with enough max_offset_s.
+reference_csv: null
+
+# Arm model used when the kinematics run offline (estimate_source imu).
+model:
+  upper_arm_length_m: 0.30
+  forearm_length_m: 0.25
+  hand_length_m: 0.08
+  side: right            # right | left (mirrors the model)
+
+kinematics:
+  mode: direct           # direct | constrained
+  calibration_window_s: [0.0, 2.0]   # static N-pose, relative to the first IMU stamp
+  max_calibration_rate_rad_s: 0.2    # calibration fails if a segment turns faster in the window
+  imu_topics:            # segment -> sensor_msgs/Imu topic (add torso: /torso/imu/data if worn)
+    upper_arm: /upper_arm/imu/data
+    forearm: /forearm/imu/data
+    hand: /hand/imu/data
+
+temporal:
+  method: xcorr          # none | paper (eq. 15 frame matching, baseline) | xcorr
+  max_offset_s: 1.0      # largest clock offset searched
+  smoothing_s: 0.02      # half window of the centred-difference joint speed (xcorr)
+  estimate_skew: false   # xcorr: also fit a clock rate difference from windowed offsets
+  skew_window_s: 30.0    # xcorr: window length for the skew fit
+  paper_weights: {shoulder: 0.6, elbow: 0.3, wrist: 0.1}   # eq. (15) weights
+
+spatial:
+  method: umeyama        # three-point (paper Sec. 3) | umeyama (Sim(3)) | umeyama-se3 (scale 1)
+  joint_weights: {}      # umeyama: per-joint weights, e.g. {shoulder: 1.0, elbow: 1.0, wrist: 0.5}
+  three_point_time_s: null   # three-point: null = robust over all frames; else the frame at t
+  min_triad_sine: 0.05   # three-point: frames with sin(angle at shoulder) below are collinear
+
+gap_limit_s: 0.1         # samples further apart are a gap: never interpolated across
+fit_window_s: null       # [start, end]: fit the transform there, score the rest (held out)
+min_samples: 20          # fewer valid samples on any stream is an error
+plots: true              # PNG figures (matplotlib, Agg)
+markers_topic: /optitrack/markers

@@ -1,0 +1,209 @@
+"""Evaluation settings, read from YAML (``config/evaluate.yaml`` documents every key)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from arm_tracking.evaluation.errors import EvaluationError
+from arm_tracking.evaluation.temporal import PAPER_WEIGHTS, TEMPORAL_METHODS
+
+SPATIAL_METHODS = ('three-point', 'umeyama', 'umeyama-se3')
+ESTIMATE_SOURCES = ('auto', 'pose', 'imu')
+KINEMATICS_MODES = ('direct', 'constrained')
+DEFAULT_JOINTS = ('shoulder', 'elbow', 'wrist')
+DEFAULT_IMU_TOPICS = {s: f'/{s}/imu/data' for s in ('upper_arm', 'forearm', 'hand')}
+DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[3] / 'config' / 'evaluate.yaml'
+
+
+@dataclass(frozen=True)
+class JointMapping:
+    """Where a joint comes from: the IMU-side pose topic and the OptiTrack reference.
+
+    ``reference`` is a PoseStamped topic (a rigid body), or ``marker:<id>`` for a labeled
+    marker of the bridge's markers topic, or ``csv:<rigid body name>`` for a Motive CSV column.
+    """
+
+    estimate: str
+    reference: str
+
+
+def default_joint_mapping(joint: str) -> JointMapping:
+    return JointMapping(f'/arm/{joint}/pose', f'/optitrack/rigid_bodies/{joint}/pose')
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    upper_arm_length_m: float = 0.30
+    forearm_length_m: float = 0.25
+    hand_length_m: float = 0.08
+    side: str = 'right'
+
+
+@dataclass(frozen=True)
+class KinematicsConfig:
+    mode: str = 'direct'
+    calibration_window_s: tuple[float, float] = (0.0, 2.0)
+    imu_topics: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_IMU_TOPICS))
+    max_calibration_rate_rad_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class TemporalConfig:
+    method: str = 'xcorr'
+    max_offset_s: float = 1.0
+    smoothing_s: float = 0.02
+    estimate_skew: bool = False
+    skew_window_s: float = 30.0
+    paper_weights: dict[str, float] = field(default_factory=lambda: dict(PAPER_WEIGHTS))
+
+
+@dataclass(frozen=True)
+class SpatialConfig:
+    method: str = 'umeyama'
+    joint_weights: dict[str, float] = field(default_factory=dict)
+    three_point_time_s: float | None = None  # None: robust combination over all frames
+    min_triad_sine: float = 0.05
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """Everything ``evaluate_bag`` needs besides the bag. Times relative to the data start."""
+
+    model: ModelConfig = field(default_factory=ModelConfig)
+    kinematics: KinematicsConfig = field(default_factory=KinematicsConfig)
+    temporal: TemporalConfig = field(default_factory=TemporalConfig)
+    spatial: SpatialConfig = field(default_factory=SpatialConfig)
+    joints: dict[str, JointMapping] = field(
+        default_factory=lambda: {j: default_joint_mapping(j) for j in DEFAULT_JOINTS}
+    )
+    estimate_source: str = 'auto'
+    markers_topic: str = '/optitrack/markers'
+    reference_csv: str | None = None
+    gap_limit_s: float = 0.1
+    fit_window_s: tuple[float, float] | None = None
+    min_samples: int = 20
+    plots: bool = True
+
+    @classmethod
+    def from_yaml(cls, path: Path | str | None = None) -> EvaluationConfig:
+        """Read a config file; ``None`` reads the package's config/evaluate.yaml if present."""
+        import yaml
+
+        if path is None:
+            if not DEFAULT_CONFIG_PATH.is_file():
+                return cls()
+            path = DEFAULT_CONFIG_PATH
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise EvaluationError(f'{path}: cannot read evaluation config ({exc})') from exc
+        if not isinstance(data, dict):
+            raise EvaluationError(f'{path}: expected a mapping at the top level')
+        return cls.from_dict(data, str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = 'config') -> EvaluationConfig:
+        data = dict(data)
+        sections = {
+            'model': ModelConfig,
+            'kinematics': KinematicsConfig,
+            'temporal': TemporalConfig,
+            'spatial': SpatialConfig,
+        }
+        values: dict[str, Any] = {}
+        for key, kind in sections.items():
+            if key in data:
+                values[key] = _section(kind, data.pop(key), f'{where}: {key}')
+        if 'joints' in data:
+            values['joints'] = _joints(data.pop('joints'), where)
+        values.update(_section(cls, data, where, flat=True))
+        config = cls(**values)
+        config.validate(where)
+        return config
+
+    def with_methods(self, spatial: str | None, temporal: str | None) -> EvaluationConfig:
+        """A copy with the spatial and/or temporal method replaced (command line overrides)."""
+        out = self
+        if spatial is not None:
+            out = replace(out, spatial=replace(out.spatial, method=spatial))
+        if temporal is not None:
+            out = replace(out, temporal=replace(out.temporal, method=temporal))
+        out.validate('command line')
+        return out
+
+    def validate(self, where: str) -> None:
+        def bad(text: str) -> EvaluationError:
+            return EvaluationError(f'{where}: {text}')
+
+        if self.spatial.method not in SPATIAL_METHODS:
+            raise bad(f'spatial.method {self.spatial.method!r} not one of {SPATIAL_METHODS}')
+        if self.temporal.method not in TEMPORAL_METHODS:
+            raise bad(f'temporal.method {self.temporal.method!r} not one of {TEMPORAL_METHODS}')
+        if self.estimate_source not in ESTIMATE_SOURCES:
+            raise bad(f'estimate_source {self.estimate_source!r} not one of {ESTIMATE_SOURCES}')
+        if self.kinematics.mode not in KINEMATICS_MODES:
+            raise bad(f'kinematics.mode {self.kinematics.mode!r} not one of {KINEMATICS_MODES}')
+        if self.model.side not in ('left', 'right'):
+            raise bad(f"model.side {self.model.side!r} not 'left' or 'right'")
+        for name, value in (
+            ('gap_limit_s', self.gap_limit_s),
+            ('temporal.max_offset_s', self.temporal.max_offset_s),
+            ('temporal.smoothing_s', self.temporal.smoothing_s),
+            ('temporal.skew_window_s', self.temporal.skew_window_s),
+        ):
+            if not value > 0:
+                raise bad(f'{name} = {value!r} must be > 0')
+        if self.min_samples < 3:
+            raise bad(f'min_samples = {self.min_samples} must be >= 3')
+        for name, window in (
+            ('fit_window_s', self.fit_window_s),
+            ('kinematics.calibration_window_s', self.kinematics.calibration_window_s),
+        ):
+            if window is not None and not (len(window) == 2 and window[0] < window[1]):
+                raise bad(f'{name} = {window!r} must be [start, end] with start < end')
+        if not self.joints:
+            raise bad('joints is empty')
+        if any(w < 0 for w in self.spatial.joint_weights.values()):
+            raise bad('spatial.joint_weights must be >= 0')
+
+
+def _section(kind: Any, raw: Any, where: str, flat: bool = False) -> Any:
+    if not isinstance(raw, dict):
+        raise EvaluationError(f'{where}: expected a mapping, got {raw!r}')
+    known = {f.name: f for f in fields(kind)}
+    if flat:
+        known = {
+            k: v
+            for k, v in known.items()
+            if k not in ('model', 'kinematics', 'temporal', 'spatial', 'joints')
+        }
+    unknown = sorted(set(raw) - set(known))
+    if unknown:
+        raise EvaluationError(
+            f'{where}: unknown key(s) {", ".join(unknown)}; known: {", ".join(sorted(known))}'
+        )
+    values = {}
+    for key, value in raw.items():
+        values[key] = tuple(value) if isinstance(value, list) else value
+    return values if flat else kind(**values)
+
+
+def _joints(raw: Any, where: str) -> dict[str, JointMapping]:
+    if not isinstance(raw, dict):
+        raise EvaluationError(f'{where}: joints must map joint name -> {{estimate, reference}}')
+    out = {}
+    for joint, spec in raw.items():
+        default = default_joint_mapping(str(joint))
+        given = spec or {}
+        if not isinstance(given, dict) or set(given) - {'estimate', 'reference'}:
+            raise EvaluationError(
+                f'{where}: joints.{joint} must be a mapping with keys estimate and/or reference'
+            )
+        out[str(joint)] = JointMapping(
+            str(given.get('estimate', default.estimate)),
+            str(given.get('reference', default.reference)),
+        )
+    return out

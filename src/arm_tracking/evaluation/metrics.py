@@ -1,0 +1,50 @@
+"""Per-joint error statistics in the DESIGN.md section 5 ``metrics.json`` schema."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+AXES = ('x', 'y', 'z')
+SCHEMA = 'arm_tracking.metrics/1'
+
+
+def joint_metrics(errors_m: FloatArray) -> dict[str, Any]:
+    """Statistics of (N, 3) errors (estimate - OptiTrack, metres): rmse, mean, std, max_abs, ...
+
+    ``std`` is the population standard deviation (ddof 0), so rmse^2 = mean^2 + std^2 per axis.
+    """
+    e = np.asarray(errors_m, dtype=np.float64).reshape(-1, 3)
+    n = int(e.shape[0])
+    if n == 0:
+        nan = float('nan')
+        return {
+            'n': 0,
+            'rmse': dict.fromkeys((*AXES, 'norm'), nan),
+            'mean': dict.fromkeys(AXES, nan),
+            'std': dict.fromkeys(AXES, nan),
+            'max_abs': dict.fromkeys((*AXES, 'norm'), nan),
+            'median_norm': nan,
+            'p95_norm': nan,
+        }
+    norm = np.linalg.norm(e, axis=1)
+    rmse = np.sqrt(np.mean(e * e, axis=0))
+    mean = np.mean(e, axis=0)
+    std = np.std(e, axis=0)
+    max_abs = np.max(np.abs(e), axis=0)
+    return {
+        'n': n,
+        'rmse': {**_axes(rmse), 'norm': float(np.sqrt(np.mean(norm * norm)))},
+        'mean': _axes(mean),
+        'std': _axes(std),
+        'max_abs': {**_axes(max_abs), 'norm': float(np.max(norm))},
+        'median_norm': float(np.median(norm)),
+        'p95_norm': float(np.percentile(norm, 95.0)),
+    }
+
+
+def _axes(values: FloatArray) -> dict[str, float]:
+    return {a: float(v) for a, v in zip(AXES, values, strict=True)}

@@ -1,0 +1,35 @@
+"""``evaluate_bag``: the offline evaluation of one rosbag2, end to end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from arm_tracking.bagio.bag import Progress
+from arm_tracking.evaluation.config import EvaluationConfig
+from arm_tracking.evaluation.inputs import load_inputs
+from arm_tracking.evaluation.outputs import write_results
+from arm_tracking.evaluation.pipeline import EvaluationResult, evaluate_tracks
+
+
+def evaluate_bag(
+    bag: Path,
+    config: EvaluationConfig,
+    out_dir: Path | None = None,
+    spatial: str | None = None,
+    temporal: str | None = None,
+    *,
+    progress: Progress | None = None,
+) -> EvaluationResult:
+    """Evaluate ``bag``; write the results folder when ``out_dir`` is given.
+
+    ``spatial`` / ``temporal`` override the config's methods. Raises EvaluationError with a
+    message naming the problem (missing topic with the bag's topics, too few samples, no time
+    overlap, degenerate geometry or signals).
+    """
+    config = config.with_methods(spatial, temporal)
+    inputs = load_inputs(Path(bag), config, progress)
+    result = evaluate_tracks(inputs.estimate, inputs.reference, config, source=str(bag))
+    result.notes[:0] = inputs.notes
+    if out_dir is not None:
+        write_results(result, Path(out_dir), plots=config.plots)
+    return result

@@ -1,0 +1,210 @@
+"""The results folder (DESIGN.md section 5): metrics.json, errors.csv, plots, report.md, TUM.
+
+``errors.csv``: ``t, joint, ex, ey, ez, e_norm`` — t in seconds on the OptiTrack clock, errors in
+metres in the OptiTrack frame, scored samples only. ``tum/<joint>_optitrack.tum`` and
+``tum/<joint>_imu_arm_base.tum`` hold the matched positions in TUM format (``t x y z qx qy qz
+qw``, identity orientation: these are joint positions) — the IMU side time-aligned but *not*
+mapped, so ``evo_ape tum tum/wrist_optitrack.tum tum/wrist_imu_arm_base.tum -as`` cross-checks
+the fitted similarity independently.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_tracking.evaluation.pipeline import EvaluationResult
+
+FloatArray = NDArray[np.float64]
+PLOT_MAX_POINTS = 20000
+
+
+def write_results(result: EvaluationResult, out_dir: Path, plots: bool = True) -> Path:
+    """Write the whole results folder and return its path."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / 'metrics.json').write_text(json.dumps(result.metrics, indent=2) + '\n')
+    write_errors_csv(result, out_dir / 'errors.csv')
+    write_tum(result, out_dir / 'tum')
+    figures: list[str] = []
+    if plots:
+        figures = write_plots(result, out_dir)
+    (out_dir / 'report.md').write_text(report_markdown(result, figures))
+    return out_dir
+
+
+def write_errors_csv(result: EvaluationResult, path: Path) -> None:
+    names = list(result.joints)
+    blocks = []
+    for k, r in enumerate(result.joints.values()):
+        e = r.error_m[r.scored]
+        t = r.t_s[r.scored]
+        blocks.append(np.column_stack([t, np.full(t.shape[0], k), e, np.linalg.norm(e, axis=1)]))
+    table = np.vstack(blocks) if blocks else np.zeros((0, 6))
+    table = table[np.lexsort((table[:, 1], table[:, 0]))]
+    with path.open('w') as f:
+        f.write('t,joint,ex,ey,ez,e_norm\n')
+        _write_rows(f, table, names)
+
+
+def _write_rows(f: Any, table: FloatArray, names: list[str]) -> None:
+    """Formats in vectorised chunks: one string per row through numpy, not per-value Python."""
+    chunk = 100_000
+    for start in range(0, table.shape[0], chunk):
+        part = table[start : start + chunk]
+        t = np.char.mod('%.6f', part[:, 0])
+        joint = np.asarray(names, dtype=object)[part[:, 1].astype(np.intp)].astype(str)
+        cols = [np.char.mod('%.9f', part[:, c]) for c in range(2, 6)]
+        rows = t
+        for col in (joint, *cols):
+            rows = np.char.add(np.char.add(rows, ','), col)
+        f.write('\n'.join(rows.tolist()))
+        f.write('\n')
+
+
+def write_tum(result: EvaluationResult, tum_dir: Path) -> None:
+    tum_dir.mkdir(parents=True, exist_ok=True)
+    for joint, r in result.joints.items():
+        for name, positions in (
+            ('optitrack', r.reference_m),
+            ('imu_arm_base', r.estimate_arm_base_m),
+        ):
+            n = r.t_s.shape[0]
+            table = np.column_stack([r.t_s, positions, np.zeros((n, 3)), np.ones(n)])
+            np.savetxt(
+                tum_dir / f'{joint}_{name}.tum', table, fmt=['%.6f'] + ['%.9f'] * 3 + ['%g'] * 4
+            )
+
+
+def _decimate(n: int) -> slice:
+    return slice(None, None, max(1, int(np.ceil(n / PLOT_MAX_POINTS))))
+
+
+def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
+    """One x/y/z error-over-time figure per joint (the paper's Fig. 4) and a 3-D overlay."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    names: list[str] = []
+    t0 = min((float(r.t_s[0]) for r in result.joints.values() if r.t_s.shape[0]), default=0.0)
+    for joint, r in result.joints.items():
+        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 6.5))
+        s = _decimate(r.t_s.shape[0])
+        e = r.error_m[s] * 1000.0
+        t = r.t_s[s] - t0
+        scored = r.scored[s]
+        for axis, (ax, label) in enumerate(zip(axes, 'xyz', strict=True)):
+            ax.plot(t, np.where(scored, e[:, axis], np.nan), lw=0.6, color=f'C{axis}')
+            if not np.all(scored):
+                ax.plot(
+                    t,
+                    np.where(scored, np.nan, e[:, axis]),
+                    lw=0.6,
+                    color='0.6',
+                    label='fit window (not scored)',
+                )
+                ax.legend(loc='upper right', fontsize=8)
+            ax.set_ylabel(f'e{label} [mm]')
+            ax.grid(True, alpha=0.3)
+        axes[-1].set_xlabel('time since start [s]')
+        m = result.metrics['joints'][joint]['rmse']
+        axes[0].set_title(
+            f'{joint}: error estimate - OptiTrack (OptiTrack frame); RMSE x/y/z '
+            f'{m["x"] * 1e3:.1f}/{m["y"] * 1e3:.1f}/{m["z"] * 1e3:.1f} mm'
+        )
+        fig.tight_layout()
+        name = f'error_{joint}.png'
+        fig.savefig(out_dir / name, dpi=100)
+        plt.close(fig)
+        names.append(name)
+
+    fig = plt.figure(figsize=(8, 7))
+    ax = fig.add_subplot(projection='3d')
+    for k, (joint, r) in enumerate(result.joints.items()):
+        s = _decimate(r.t_s.shape[0])
+        ax.plot(*r.reference_m[s].T, lw=0.8, color=f'C{k}', label=f'{joint} OptiTrack')
+        ax.plot(
+            *r.estimate_m[s].T,
+            lw=0.8,
+            ls='--',
+            color=f'C{k}',
+            alpha=0.7,
+            label=f'{joint} IMU (aligned)',
+        )
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_zlabel('z [m]')
+    ax.set_title('joint trajectories in the OptiTrack frame')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / 'trajectories_3d.png', dpi=100)
+    plt.close(fig)
+    names.append('trajectories_3d.png')
+    return names
+
+
+def _mm(value: float) -> str:
+    return f'{value * 1000.0:.2f}'
+
+
+def report_markdown(result: EvaluationResult, figures: list[str]) -> str:
+    """The page a person reads first: what was compared, how aligned, how good, caveats."""
+    from scipy.spatial.transform import Rotation
+
+    m = result.metrics
+    sp, tp = m['spatial'], m['temporal']
+    rpy = Rotation.from_quat(sp['rotation_xyzw']).as_euler('xyz', degrees=True)
+    a = result.time_alignment
+    lines = [
+        '# Arm tracking evaluation',
+        '',
+        f'- source: `{m["source"]}`',
+        f'- scored: {m["samples"]} OptiTrack instants over {m["duration_s"]:.2f} s',
+        f'- temporal alignment: **{tp["method"]}**, offset {tp["offset_s"] * 1e3:.3f} ms'
+        + (f', skew {tp["skew"] * 1e6:.2f} ppm' if tp['skew'] else '')
+        + (f' (joints used: {", ".join(a.joints_used)})' if a.joints_used else ''),
+        f'  (t_optitrack = t_imu + offset + skew (t_imu - {a.reference_t_s:.6f} s))',
+        f"- spatial alignment: **{sp['method']}**, p' = k0 R p + T with k0 = {sp['scale']:.6f}, "
+        f'R = xyzw [{", ".join(f"{v:.6f}" for v in sp["rotation_xyzw"])}] '
+        f'(roll/pitch/yaw {rpy[0]:.2f}/{rpy[1]:.2f}/{rpy[2]:.2f} deg), '
+        f'T = [{", ".join(f"{v:.4f}" for v in sp["translation"])}] m',
+        '',
+        '## Position error per joint (estimate - OptiTrack, OptiTrack frame, mm)',
+        '',
+        '| joint | n | RMSE x | RMSE y | RMSE z | RMSE norm | median norm | p95 norm | max norm |',
+        '|---|---|---|---|---|---|---|---|---|',
+    ]
+    for joint, j in m['joints'].items():
+        r = j['rmse']
+        lines.append(
+            f'| {joint} | {j["n"]} | {_mm(r["x"])} | {_mm(r["y"])} | {_mm(r["z"])} | '
+            f'{_mm(r["norm"])} | {_mm(j["median_norm"])} | {_mm(j["p95_norm"])} | '
+            f'{_mm(j["max_abs"]["norm"])} |'
+        )
+    scored_all = all(bool(np.all(r.scored)) for r in result.joints.values())
+    lines += [
+        '',
+        'Errors are scored on the same samples the transform was fitted on (the numbers are '
+        'flattered by the fit); set `fit_window_s` to score on held-out samples.'
+        if scored_all
+        else 'The transform was fitted on the fit window only; errors are scored on the rest.',
+        '',
+    ]
+    if result.notes:
+        lines += ['## Notes', ''] + [f'- {n}' for n in result.notes] + ['']
+    lines += [
+        '## Files',
+        '',
+        '- `metrics.json` (schema arm_tracking.metrics/1)',
+        '- `errors.csv` (t, joint, ex, ey, ez, e_norm; metres, OptiTrack clock and frame)',
+        '- `tum/` matched trajectories for evo (IMU side time-aligned, not mapped)',
+    ]
+    lines += [f'- `{name}`' for name in figures]
+    lines += ['', *(f'![{name}]({name})' for name in figures), '']
+    return '\n'.join(lines)

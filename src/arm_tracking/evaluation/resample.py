@@ -1,0 +1,102 @@
+"""Resampling of sampled streams onto other times, never across gaps.
+
+Positions interpolate linearly, orientations by spherical linear interpolation (scipy ``Slerp``).
+A query time is valid only when it lies between two samples less than ``gap_limit_s`` apart;
+everything else is NaN (positions) or reported invalid, so a dropout never becomes a straight
+line that is then scored as if it had been measured.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+def bracket(
+    sample_t_s: FloatArray, query_t_s: FloatArray, gap_limit_s: float
+) -> tuple[NDArray[np.intp], FloatArray, BoolArray]:
+    """For each query time: left sample index, fraction towards the right sample, validity.
+
+    ``sample_t_s`` must be strictly increasing. A query equal to the last sample is valid.
+    """
+    n = sample_t_s.shape[0]
+    if n < 2:
+        zeros = np.zeros(query_t_s.shape, dtype=np.intp)
+        valid = np.zeros(query_t_s.shape, dtype=bool)
+        if n == 1:
+            valid = query_t_s == sample_t_s[0]
+        return zeros, np.zeros(query_t_s.shape), valid
+    left = np.searchsorted(sample_t_s, query_t_s, side='right') - 1
+    left = np.clip(left, 0, n - 2)
+    t0, t1 = sample_t_s[left], sample_t_s[left + 1]
+    span = t1 - t0
+    fraction = (query_t_s - t0) / span
+    valid = (fraction >= 0.0) & (fraction <= 1.0) & (span <= gap_limit_s)
+    return left, np.clip(fraction, 0.0, 1.0), valid
+
+
+def interpolate_positions(
+    sample_t_s: FloatArray, positions: FloatArray, query_t_s: FloatArray, gap_limit_s: float
+) -> FloatArray:
+    """Linear interpolation of (N, D) values at the query times; NaN rows where invalid."""
+    left, fraction, valid = bracket(sample_t_s, query_t_s, gap_limit_s)
+    if sample_t_s.shape[0] < 2:
+        out = np.full((query_t_s.shape[0], positions.shape[1]), np.nan)
+        out[valid] = positions[0]
+        return out
+    f = fraction[:, None]
+    out = positions[left] * (1.0 - f) + positions[left + 1] * f
+    out[~valid] = np.nan
+    return out
+
+
+def interpolate_orientations(
+    sample_t_s: FloatArray, quaternions_xyzw: FloatArray, query_t_s: FloatArray, gap_limit_s: float
+) -> tuple[FloatArray, BoolArray]:
+    """Slerp of (N, 4) x, y, z, w quaternions at the query times and the validity mask.
+
+    Invalid rows are NaN. The sign of each sample is made continuous first so slerp takes the
+    short way between neighbours.
+    """
+    from scipy.spatial.transform import Rotation, Slerp
+
+    _, _, valid = bracket(sample_t_s, query_t_s, gap_limit_s)
+    out = np.full((query_t_s.shape[0], 4), np.nan)
+    if not np.any(valid):
+        return out, valid
+    if sample_t_s.shape[0] < 2:
+        out[valid] = quaternions_xyzw[0]
+        return out, valid
+    slerp = Slerp(sample_t_s, Rotation.from_quat(quaternions_xyzw))
+    q = slerp(np.clip(query_t_s[valid], sample_t_s[0], sample_t_s[-1])).as_quat()
+    out[valid] = q
+    return out, valid
+
+
+def clean_series(
+    t_s: FloatArray, values: FloatArray, name: str
+) -> tuple[FloatArray, FloatArray, int]:
+    """Sorted by time, duplicates and non-finite rows removed; returns (t, values, dropped)."""
+    from arm_tracking.evaluation.errors import EvaluationError
+
+    if t_s.shape[0] != values.shape[0]:
+        raise EvaluationError(f'{name}: {t_s.shape[0]} stamps but {values.shape[0]} samples')
+    finite = np.isfinite(t_s) & np.all(np.isfinite(values), axis=1)
+    t, v = t_s[finite], values[finite]
+    order = np.argsort(t, kind='stable')
+    t, v = t[order], v[order]
+    keep = np.ones(t.shape[0], dtype=bool)
+    keep[1:] = np.diff(t) > 0
+    t, v = t[keep], v[keep]
+    return t, v, int(t_s.shape[0] - t.shape[0])
+
+
+def find_gaps(t_s: FloatArray, gap_limit_s: float) -> list[tuple[float, float]]:
+    """(start, end) of every interval between consecutive samples longer than the gap limit."""
+    if t_s.shape[0] < 2:
+        return []
+    idx = np.flatnonzero(np.diff(t_s) > gap_limit_s)
+    return [(float(t_s[i]), float(t_s[i + 1])) for i in idx]

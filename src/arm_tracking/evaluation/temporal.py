@@ -1,0 +1,276 @@
+"""Temporal alignment between the IMU-side and OptiTrack clocks.
+
+Convention (DESIGN.md section 5): for one physical instant
+``t_optitrack = t_imu + offset_s + skew * (t_imu - reference_t_s)``, where ``reference_t_s`` is
+the first IMU-side sample time used by the evaluation.
+
+Methods:
+- ``none``: stamps trusted.
+- ``xcorr``: cross-correlation of joint speeds. A joint's speed is invariant under the rotation
+  and translation between the frames and only scaled by k0, so it needs no spatial alignment.
+  Speeds are centred differences over +-``smoothing_s`` (the same filter on both sides, so no
+  phase bias); the coarse offset is the peak of the normalised correlation on a common grid; it
+  is then refined continuously (below one sample period) by minimising the squared difference
+  between the OptiTrack speed and the affinely scaled IMU speed evaluated at shifted times. Skew,
+  when asked for, is the slope of offsets refined on consecutive windows.
+- ``paper``: eq. (15) of the seed paper: the frame shift minimising the weighted distance
+  sum_k w_k |P_k(i) - P'_k(j)| (w = 0.6 / 0.3 / 0.1 for shoulder / elbow / wrist) between
+  IMU frames mapped by an already fitted similarity and OptiTrack frames. The paper leaves open
+  how frames i and j are paired; here the shift is a whole number of IMU frames applied to all
+  frames, and the distance is averaged over the frames. Its resolution is one IMU frame: it is
+  the baseline, not the accurate method.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arm_tracking.evaluation.errors import DegenerateSignalError, EvaluationError
+from arm_tracking.evaluation.resample import interpolate_positions
+from arm_tracking.evaluation.spatial import Similarity
+from arm_tracking.evaluation.tracks import Track
+
+FloatArray = NDArray[np.float64]
+
+TEMPORAL_METHODS = ('none', 'paper', 'xcorr')
+MIN_SKEW_WINDOW_S = 5.0
+PAPER_WEIGHTS = {'shoulder': 0.6, 'elbow': 0.3, 'wrist': 0.1}
+
+
+@dataclass(frozen=True)
+class TimeAlignment:
+    method: str
+    offset_s: float = 0.0
+    skew: float = 0.0
+    reference_t_s: float = 0.0
+    joints_used: tuple[str, ...] = ()
+    peak_correlation: float = float('nan')  # xcorr: normalised correlation at the offset
+
+    def to_optitrack(self, t_imu_s: FloatArray) -> FloatArray:
+        return t_imu_s + self.offset_s + self.skew * (t_imu_s - self.reference_t_s)
+
+    def to_imu(self, t_optitrack_s: FloatArray) -> FloatArray:
+        """Inverse of ``to_optitrack``."""
+        return (t_optitrack_s - self.offset_s + self.skew * self.reference_t_s) / (1.0 + self.skew)
+
+
+def speed(
+    track: Track, query_t_s: FloatArray, half_window_s: float, gap_limit_s: float
+) -> FloatArray:
+    """|p(t + h) - p(t - h)| / 2h at the query times (NaN where either end is in a gap)."""
+    ahead = interpolate_positions(
+        track.t_s, track.position_m, query_t_s + half_window_s, gap_limit_s
+    )
+    behind = interpolate_positions(
+        track.t_s, track.position_m, query_t_s - half_window_s, gap_limit_s
+    )
+    return np.asarray(np.linalg.norm(ahead - behind, axis=1) / (2.0 * half_window_s))
+
+
+@dataclass(frozen=True)
+class XcorrOptions:
+    max_offset_s: float = 1.0
+    smoothing_s: float = 0.02
+    gap_limit_s: float = 0.1
+    estimate_skew: bool = False
+    skew_window_s: float = 30.0
+    min_speed_std_m_s: float = 1e-3
+
+
+def _grid(start_s: float, end_s: float, step_s: float) -> FloatArray:
+    n = int(np.floor((end_s - start_s) / step_s)) + 1
+    return start_s + step_s * np.arange(max(n, 0), dtype=np.float64)
+
+
+def _zscore(signal: FloatArray) -> FloatArray | None:
+    valid = np.isfinite(signal)
+    if np.count_nonzero(valid) < 10:
+        return None
+    values = signal[valid]
+    std = float(np.std(values))
+    if not std > 0:
+        return None
+    out = np.zeros_like(signal)
+    out[valid] = (values - np.mean(values)) / std
+    return out
+
+
+def xcorr(
+    imu: Mapping[str, Track], optitrack: Mapping[str, Track], options: XcorrOptions
+) -> TimeAlignment:
+    """Offset (and optionally skew) from the cross-correlation of joint speeds."""
+    from scipy.optimize import minimize_scalar
+    from scipy.signal import correlate
+
+    joints = [j for j in imu if j in optitrack]
+    h, gap = options.smoothing_s, options.gap_limit_s
+    step = max(
+        1e-3,
+        min(min(imu[j].median_period_s(), optitrack[j].median_period_s()) for j in joints),
+    )
+    used: list[str] = []
+    score_sum: FloatArray | None = None
+    count_sum: FloatArray | None = None
+    lags_s: FloatArray | None = None
+    ref = min(imu[j].start_s for j in joints)
+    for j in joints:
+        gi = _grid(imu[j].start_s + h, imu[j].end_s - h, step)
+        go = _grid(optitrack[j].start_s + h, optitrack[j].end_s - h, step)
+        si, so = speed(imu[j], gi, h, gap), speed(optitrack[j], go, h, gap)
+        if not (
+            np.nanstd(si) >= options.min_speed_std_m_s
+            and np.nanstd(so) >= options.min_speed_std_m_s
+        ):
+            continue
+        zi, zo = _zscore(si), _zscore(so)
+        if zi is None or zo is None or gi.shape[0] < 2 or go.shape[0] < 2:
+            continue
+        corr = correlate(zo, zi, mode='full', method='fft')
+        count = correlate(np.isfinite(so).astype(float), np.isfinite(si).astype(float), 'full')
+        k = np.arange(-(gi.shape[0] - 1), go.shape[0])
+        offsets = go[0] - gi[0] + k * step
+        keep = np.abs(offsets) <= options.max_offset_s
+        # Align every joint onto one lag axis: offsets rounded to the grid step.
+        index = np.rint(offsets[keep] / step).astype(np.int64)
+        m = int(np.ceil(options.max_offset_s / step))
+        s_full, c_full = np.zeros(2 * m + 1), np.zeros(2 * m + 1)
+        inside = np.abs(index) <= m
+        np.add.at(s_full, index[inside] + m, corr[keep][inside])
+        np.add.at(c_full, index[inside] + m, np.rint(count[keep][inside]))
+        score_sum = s_full if score_sum is None else np.add(score_sum, s_full)
+        count_sum = c_full if count_sum is None else np.add(count_sum, c_full)
+        lags_s = np.asarray(np.arange(-m, m + 1) * step, dtype=np.float64)
+        used.append(j)
+    if not used or score_sum is None or count_sum is None or lags_s is None:
+        raise DegenerateSignalError(
+            'xcorr time alignment: no joint moves enough on both sides (speed std below '
+            f'{options.min_speed_std_m_s:g} m/s or too few samples); the time offset is not '
+            'observable. Use temporal method none, or record motion.'
+        )
+    min_count = 0.25 * float(np.max(count_sum))
+    with np.errstate(invalid='ignore', divide='ignore'):
+        normalised = np.where(count_sum >= max(min_count, 10), score_sum / count_sum, -np.inf)
+    best = int(np.argmax(normalised))
+    if not np.isfinite(normalised[best]):
+        raise DegenerateSignalError(
+            f'xcorr time alignment: the streams do not overlap within +-{options.max_offset_s:g} s'
+        )
+    coarse = float(lags_s[best])
+    peak = float(normalised[best])
+
+    def cost_factory(window: tuple[float, float] | None) -> Callable[[float], float]:
+        samples = []
+        for j in used:
+            go = _grid(optitrack[j].start_s + h, optitrack[j].end_s - h, step)
+            if window is not None:
+                go = go[(go >= window[0]) & (go < window[1])]
+            so = speed(optitrack[j], go, h, gap)
+            samples.append((j, go, so))
+
+        def cost(offset: float) -> float:
+            total, n = 0.0, 0
+            for j, go, so in samples:
+                si = speed(imu[j], go - offset, h, gap)
+                ok = np.isfinite(si) & np.isfinite(so)
+                if np.count_nonzero(ok) < 10:
+                    continue
+                x, y = si[ok], so[ok]
+                a = np.vstack([x, np.ones_like(x)]).T
+                coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+                r = y - a @ coef
+                total += float(r @ r) / max(float(np.var(y)), 1e-300)
+                n += int(x.shape[0])
+            return total / n if n else float('inf')
+
+        return cost
+
+    def refine(center: float, window: tuple[float, float] | None) -> float:
+        cost = cost_factory(window)
+        result = minimize_scalar(
+            cost,
+            bounds=(center - 2 * step, center + 2 * step),
+            method='bounded',
+            options={'xatol': 1e-6},
+        )
+        return float(result.x)
+
+    offset = refine(coarse, None)
+    skew = 0.0
+    if options.estimate_skew:
+        o_start = min(optitrack[j].start_s for j in used)
+        o_end = max(optitrack[j].end_s for j in used)
+        span = o_end - o_start
+        n_windows = max(2, int(span // options.skew_window_s))
+        if span < 2 * MIN_SKEW_WINDOW_S:
+            raise DegenerateSignalError(
+                f'xcorr skew: the overlap ({span:.1f} s) is too short for two windows of '
+                f'{MIN_SKEW_WINDOW_S:g} s; estimate_skew needs a longer recording'
+            )
+        edges = o_start + span * np.arange(n_windows + 1) / n_windows
+        centres, offsets = [], []
+        for a, b in itertools.pairwise(edges):
+            centres.append(0.5 * (a + b) - offset)
+            offsets.append(refine(offset, (a, b)))
+        slope, intercept = np.polyfit(np.asarray(centres) - ref, np.asarray(offsets), 1)
+        offset, skew = float(intercept), float(slope)
+    return TimeAlignment('xcorr', offset, skew, ref, tuple(used), peak)
+
+
+def paper_frame_matching(
+    imu: Mapping[str, Track],
+    optitrack: Mapping[str, Track],
+    similarity: Similarity,
+    *,
+    max_offset_s: float,
+    gap_limit_s: float,
+    weights: Mapping[str, float] = PAPER_WEIGHTS,
+    max_frames: int = 4000,
+) -> TimeAlignment:
+    """Eq. (15): the whole-IMU-frame shift minimising the weighted mapped-joint distance."""
+    joints = [j for j in weights if j in imu and j in optitrack]
+    if not joints:
+        raise EvaluationError(
+            f'paper time alignment needs the joints {", ".join(weights)} on both sides'
+        )
+    w = np.array([weights[j] for j in joints], dtype=np.float64)
+    w = w / w.sum()  # eq. (15) constraint: sum of weights = 1
+    period = float(np.median([imu[j].median_period_s() for j in joints]))
+    shifts = np.arange(-int(max_offset_s / period), int(max_offset_s / period) + 1)
+    ref = min(imu[j].start_s for j in joints)
+    costs = np.full(shifts.shape[0], np.inf)
+    frames = {}
+    for j in joints:
+        t = optitrack[j].t_s
+        pick = np.linspace(0, t.shape[0] - 1, min(max_frames, t.shape[0])).astype(np.intp)
+        frames[j] = (t[pick], optitrack[j].position_m[pick])
+    for n, shift in enumerate(shifts):
+        total = 0.0
+        weight_seen = 0.0
+        for wk, j in zip(w, joints, strict=True):
+            t_o, p_o = frames[j]
+            track = imu[j]
+            # Frame matching: the IMU frame nearest to t_o - shift (no interpolation; baseline).
+            i = np.searchsorted(track.t_s, t_o - shift * period)
+            i = np.clip(i, 1, len(track) - 1)
+            i -= (t_o - shift * period - track.t_s[i - 1]) < (
+                track.t_s[i] - (t_o - shift * period)
+            )
+            near = np.abs(track.t_s[i] - (t_o - shift * period)) <= gap_limit_s
+            if np.count_nonzero(near) < 10:
+                continue
+            d = np.linalg.norm(similarity.apply(track.position_m[i[near]]) - p_o[near], axis=1)
+            total += wk * float(np.mean(d))
+            weight_seen += wk
+        if weight_seen > 0.999:
+            costs[n] = total
+    best = int(np.argmin(costs))
+    if not np.isfinite(costs[best]):
+        raise DegenerateSignalError(
+            f'paper time alignment: the streams do not overlap within +-{max_offset_s:g} s'
+        )
+    return TimeAlignment('paper', float(shifts[best] * period), 0.0, ref, tuple(joints))
