@@ -1,0 +1,88 @@
+"""One-sample versions of the kinematics on plain floats, for the live node.
+
+numpy costs about a microsecond per call whatever the array size, so the vectorised functions
+spend ~0.7 ms on a single sample set; the same formulas on Python floats take tens of
+microseconds. Every function here mirrors a vectorised one (named in its docstring) and the
+tests hold the two equal on random samples.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+Quat = tuple[float, float, float, float]
+Vec = tuple[float, float, float]
+
+IDENTITY: Quat = (0.0, 0.0, 0.0, 1.0)
+_MIN_NORM = 1e-9
+
+
+def normalize(q: Sequence[float], name: str) -> Quat:
+    """Unit quaternion (quaternion.normalize); ValueError naming ``name`` on zero or NaN."""
+    x, y, z, w = (float(c) for c in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (n >= _MIN_NORM and math.isfinite(n)):
+        raise ValueError(f'{name}: quaternion {[x, y, z, w]} has zero norm or NaN components')
+    return (x / n, y / n, z / n, w / n)
+
+
+def mul(a: Quat, b: Quat) -> Quat:
+    """Hamilton product a ⊗ b (quaternion.multiply)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def conj(q: Quat) -> Quat:
+    """Conjugate, the inverse of a unit quaternion (quaternion.conjugate)."""
+    return (-q[0], -q[1], -q[2], q[3])
+
+
+def axis_angle(axis: Vec, angle_rad: float) -> Quat:
+    """Rotation about a unit axis (quaternion.from_axis_angle)."""
+    s = math.sin(0.5 * angle_rad)
+    return (axis[0] * s, axis[1] * s, axis[2] * s, math.cos(0.5 * angle_rad))
+
+
+def down_vector(q: Quat, length_m: float) -> Vec:
+    """R(q) (0, 0, −L) (positions._down_vector)."""
+    x, y, z, w = q
+    return (
+        -2.0 * length_m * (x * z + y * w),
+        -2.0 * length_m * (y * z - x * w),
+        -length_m * (1.0 - 2.0 * (x * x + y * y)),
+    )
+
+
+def three_axis_angles(
+    q: Quat, axes: tuple[Vec, Vec, Vec], det: float, gimbal_cos: float
+) -> tuple[float, float, float]:
+    """θ₁, θ₂, θ₃ of exp(â₁θ₁) exp(â₂θ₂) exp(â₃θ₃) (angles.three_axis_angles, same gimbal rule)."""
+    ux, uy, uz, w = q
+    a1, a2, a3 = axes
+    x = det * (ux * a1[0] + uy * a1[1] + uz * a1[2])
+    y = det * (ux * a2[0] + uy * a2[1] + uz * a2[2])
+    z = det * (ux * a3[0] + uy * a3[1] + uz * a3[2])
+    sin_b = 2.0 * (x * z + y * w)
+    minus_r12 = 2.0 * (x * w - y * z)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    cos_b = math.hypot(minus_r12, r22)
+    beta = math.atan2(sin_b, cos_b)
+    if cos_b < gimbal_cos:
+        s = 1.0 if sin_b > 0.0 else -1.0 if sin_b < 0.0 else 0.0
+        alpha = math.atan2(s * 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z))
+        gamma = 0.0
+    else:
+        alpha = math.atan2(minus_r12, r22)
+        gamma = math.atan2(2.0 * (z * w - x * y), 1.0 - 2.0 * (y * y + z * z))
+    return det * alpha, det * beta, det * gamma
+
+
+def add(a: Vec, b: Vec) -> Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])

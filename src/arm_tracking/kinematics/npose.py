@@ -1,0 +1,57 @@
+"""Capturing an N-pose window from live sample sets and turning it into a Calibration."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import numpy.typing as npt
+
+from arm_tracking.kinematics.calibration import Calibration, CalibrationError
+from arm_tracking.kinematics.sync import SampleSet
+
+
+class NposeRecorder:
+    """Collects sample sets for ``window_ns`` of measurement time, then calibrates."""
+
+    def __init__(
+        self,
+        window_ns: int,
+        mounting: Mapping[str, npt.ArrayLike] | None = None,
+        max_rate_rad_s: float = 0.2,
+        min_sets: int = 10,
+    ) -> None:
+        self.window_ns = int(window_ns)
+        self.mounting = mounting
+        self.max_rate_rad_s = max_rate_rad_s
+        self.min_sets = min_sets
+        self._sets: list[SampleSet] = []
+
+    def add(self, sample_set: SampleSet) -> bool:
+        """Record one set; True once the window is full (its stamps span ``window_ns``)."""
+        self._sets.append(sample_set)
+        return self.complete
+
+    @property
+    def complete(self) -> bool:
+        return bool(self._sets) and (
+            self._sets[-1].stamp_ns - self._sets[0].stamp_ns >= self.window_ns
+        )
+
+    @property
+    def count(self) -> int:
+        return len(self._sets)
+
+    def calibrate(self) -> Calibration:
+        """Calibration.from_npose over the recorded window; CalibrationError says why not."""
+        if len(self._sets) < self.min_sets:
+            raise CalibrationError(
+                f'N-pose window holds {len(self._sets)} time-aligned sample sets, need at least '
+                f'{self.min_sets} (are all segments publishing, within the sync tolerance?)'
+            )
+        names = list(self._sets[0].samples)
+        orientations = {
+            n: np.array([s.samples[n].orientation_xyzw for s in self._sets]) for n in names
+        }
+        rates = {n: np.array([s.samples[n].angular_rate_rad_s for s in self._sets]) for n in names}
+        return Calibration.from_npose(orientations, rates, self.mounting, self.max_rate_rad_s)

@@ -1,0 +1,110 @@
+"""Time alignment of the per-segment sample streams for the live node.
+
+A sample set is emitted only when every segment has a sample within ``tolerance_ns`` of each
+other (max stamp − min stamp ≤ tolerance); samples are never combined across a larger gap. Each
+sample is used at most once. A sample that can no longer be part of a set (older than one that
+was used, or pushed out of a full buffer) is counted as skipped for its segment.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One IMU sample: measurement time (ns), orientation x, y, z, w, angular rate (rad/s)."""
+
+    stamp_ns: int
+    orientation_xyzw: Sequence[float]
+    angular_rate_rad_s: Sequence[float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class SampleSet:
+    """Time-aligned samples of every segment; ``stamp_ns`` is the newest sample's stamp."""
+
+    stamp_ns: int
+    samples: dict[str, Sample]
+
+    @property
+    def spread_ns(self) -> int:
+        stamps = [s.stamp_ns for s in self.samples.values()]
+        return max(stamps) - min(stamps)
+
+
+@dataclass
+class SyncCounters:
+    """What the synchroniser did, per segment where it matters."""
+
+    sets: int = 0
+    skipped: dict[str, int] = field(default_factory=dict)
+    out_of_order: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def skipped_total(self) -> int:
+        return sum(self.skipped.values())
+
+
+class SampleSynchronizer:
+    """Pairs the latest samples of several streams whose stamps agree within a tolerance."""
+
+    def __init__(self, segments: Iterable[str], tolerance_ns: int, buffer_size: int = 32) -> None:
+        self.segments = tuple(segments)
+        if not self.segments:
+            raise ValueError('SampleSynchronizer needs at least one segment')
+        if tolerance_ns < 0:
+            raise ValueError(f'sync tolerance must be >= 0 ns, got {tolerance_ns}')
+        self.tolerance_ns = int(tolerance_ns)
+        self._buffers: dict[str, deque[Sample]] = {s: deque() for s in self.segments}
+        self._buffer_size = buffer_size
+        self.counters = SyncCounters(
+            skipped=dict.fromkeys(self.segments, 0), out_of_order=dict.fromkeys(self.segments, 0)
+        )
+
+    def add(self, segment: str, sample: Sample) -> SampleSet | None:
+        """Buffer ``sample``; return the sample set it completes, if any."""
+        buf = self._buffers.get(segment)
+        if buf is None:
+            raise KeyError(f'unknown segment {segment!r}, expected one of {self.segments}')
+        if buf and sample.stamp_ns <= buf[-1].stamp_ns:
+            self.counters.out_of_order[segment] += 1
+            return None
+        buf.append(sample)
+        if len(buf) > self._buffer_size:
+            buf.popleft()
+            self.counters.skipped[segment] += 1
+        return self._match(segment, sample)
+
+    def _match(self, segment: str, sample: Sample) -> SampleSet | None:
+        t = sample.stamp_ns
+        chosen: dict[str, Sample] = {segment: sample}
+        for other in self.segments:
+            if other == segment:
+                continue
+            best = None
+            for s in self._buffers[other]:
+                if abs(s.stamp_ns - t) <= self.tolerance_ns and (
+                    best is None or abs(s.stamp_ns - t) < abs(best.stamp_ns - t)
+                ):
+                    best = s
+            if best is None:
+                return None
+            chosen[other] = best
+        stamps = [s.stamp_ns for s in chosen.values()]
+        if max(stamps) - min(stamps) > self.tolerance_ns:
+            return None
+        for name, used in chosen.items():
+            buf = self._buffers[name]
+            while buf and buf[0].stamp_ns <= used.stamp_ns:
+                if buf.popleft() is not used:
+                    self.counters.skipped[name] += 1
+        self.counters.sets += 1
+        return SampleSet(max(stamps), chosen)
+
+    def reset(self) -> None:
+        """Forget buffered samples (counters are kept)."""
+        for buf in self._buffers.values():
+            buf.clear()

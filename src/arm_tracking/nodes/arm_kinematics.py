@@ -1,0 +1,346 @@
+"""``arm_kinematics``: IMU segment orientations in, the tracked arm out (DESIGN.md §3, §4).
+
+Subscribes ``/<segment>/imu/data`` (upper_arm, forearm, hand; torso optional). Time-aligned
+sample sets (never further apart than ``sync_tolerance_s``) go through the calibration and the
+kinematic model (:mod:`arm_tracking.kinematics`) and are published, stamped with the newest
+measurement time of the set, as:
+
+- TF ``arm_base → shoulder → elbow → wrist → hand_tip``,
+- ``/arm/joint_states`` (the 7 joint angles), ``/arm/<joint>/pose`` in ``arm_base``,
+- ``/arm/markers`` (joints as spheres, segments as a line strip; at most ``marker_rate_hz``),
+- ``/diagnostics``: sets processed, samples skipped per segment, calibration state.
+
+Service ``~/calibrate`` (std_srvs/Trigger) records the N-pose for ``calibration_window_s`` of
+measurement time after the call and answers what it found, or why it refused.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, PoseStamped, TransformStamped
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import ColorRGBA
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from arm_tracking.kinematics import JOINT_NAMES, JOINTS, SEGMENTS, ArmModel, Calibration
+from arm_tracking.kinematics.calibration import TORSO, CalibrationError
+from arm_tracking.kinematics.npose import NposeRecorder
+from arm_tracking.kinematics.sync import Sample, SampleSet, SampleSynchronizer
+from arm_tracking.kinematics.tracker import JOINT_SEGMENT, ArmState, ArmTracker, valid_orientation
+from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
+from arm_tracking.nodes._params import Param, declare_parameters
+from arm_tracking.nodes._runtime import run_node
+from arm_tracking.nodes._tf import transform_broadcaster
+
+_IDENTITY_XYZW = [0.0, 0.0, 0.0, 1.0]
+
+PARAMETERS: tuple[Param, ...] = (
+    Param('upper_arm_length_m', 0.30, 'shoulder to elbow centre', 'm', 0.05, 1.0),
+    Param('forearm_length_m', 0.25, 'elbow to wrist centre', 'm', 0.05, 1.0),
+    Param('hand_length_m', 0.08, 'wrist centre to hand tip', 'm', 0.0, 0.5),
+    Param('side', 'right', 'tracked arm; left mirrors the model', choices=('right', 'left')),
+    Param(
+        'mode',
+        'direct',
+        'direct: chain segment orientations; constrained: project onto 3/2/2 joint DoF (PoE)',
+        choices=('direct', 'constrained'),
+    ),
+    Param('use_torso', False, 'subscribe /torso/imu/data and remove the torso rotation'),
+    *(
+        Param(
+            f'mounting_{segment}_xyzw',
+            list(_IDENTITY_XYZW),
+            f'{segment} sensor frame in the segment frame (x, y, z, w; normalised on use)',
+            '',
+            -1.0,
+            1.0,
+            length=4,
+        )
+        for segment in (*SEGMENTS, TORSO)
+    ),
+    Param(
+        'sync_tolerance_s', 0.005, 'largest stamp difference within one sample set', 's', 0.0, 0.1
+    ),
+    Param('calibration_window_s', 2.0, 'N-pose recording time after ~/calibrate', 's', 0.1, 30.0),
+    Param(
+        'calibration_max_rate_rad_s',
+        0.2,
+        'reject the N-pose if any segment turned faster',
+        'rad/s',
+        0.01,
+        10.0,
+    ),
+    Param(
+        'calibration_timeout_s',
+        5.0,
+        'extra wall time ~/calibrate waits for a full window',
+        's',
+        0.5,
+        60.0,
+    ),
+    Param(
+        'calibrate_on_start', False, 'record the N-pose from the first samples (retry on failure)'
+    ),
+    Param(
+        'marker_rate_hz', 30.0, 'largest /arm/markers rate (measurement time)', 'Hz', 0.1, 1000.0
+    ),
+    Param('diagnostics_period_s', 1.0, '/diagnostics publishing period', 's', 0.1, 60.0),
+)
+
+_MARKER_COLOR = ColorRGBA(r=0.1, g=0.6, b=1.0, a=1.0)
+_JOINT_COLOR = ColorRGBA(r=1.0, g=0.5, b=0.0, a=1.0)
+
+
+def _stamp(stamp_ns: int) -> Time:
+    return Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+
+
+def _stamp_ns(msg_stamp: Any) -> int:
+    return int(msg_stamp.sec) * 1_000_000_000 + int(msg_stamp.nanosec)
+
+
+class ArmKinematicsNode(Node):
+    """Wiring only: messages ⇄ :class:`ArmTracker`, :class:`SampleSynchronizer`, calibration."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('arm_kinematics', **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        model = ArmModel(
+            p['upper_arm_length_m'], p['forearm_length_m'], p['hand_length_m'], p['side']
+        )
+        self._segments = (*SEGMENTS, TORSO) if p['use_torso'] else SEGMENTS
+        self._mounting = {s: list(p[f'mounting_{s}_xyzw']) for s in self._segments}
+        try:
+            calibration = Calibration.identity(self._mounting)
+        except CalibrationError as exc:  # a zero mounting quaternion
+            from arm_tracking.nodes._params import ParameterError
+
+            raise ParameterError(f'arm_kinematics: {exc}') from exc
+        self._tracker = ArmTracker(model, calibration, p['mode'])
+        self._sync = SampleSynchronizer(self._segments, round(p['sync_tolerance_s'] * 1e9))
+        self._window_ns = round(p['calibration_window_s'] * 1e9)
+        self._max_rate = float(p['calibration_max_rate_rad_s'])
+        self._calibration_timeout_s = float(p['calibration_timeout_s'])
+        self._marker_period_ns = round(1e9 / p['marker_rate_hz'])
+        self._last_marker_ns: int | None = None
+
+        self._lock = threading.Lock()
+        self._recorder: NposeRecorder | None = None
+        self._recorder_done = threading.Event()
+        self._retry_calibration = bool(p['calibrate_on_start'])
+        self._last_result = (False, 'not calibrated (mounting rotations only)')
+        self._invalid = dict.fromkeys(self._segments, 0)
+        self._received = dict.fromkeys(self._segments, 0)
+        self._processing_s: deque[float] = deque(maxlen=2000)
+
+        samples_group = MutuallyExclusiveCallbackGroup()
+        for segment in self._segments:
+            self.create_subscription(
+                Imu,
+                f'/{segment}/imu/data',
+                lambda msg, s=segment: self._on_imu(s, msg),
+                qos_profile_sensor_data,
+                callback_group=samples_group,
+            )
+        self._tf = transform_broadcaster(self)
+        self._joint_pub = self.create_publisher(JointState, '/arm/joint_states', 10)
+        self._pose_pubs = {
+            j: self.create_publisher(PoseStamped, f'/arm/{j}/pose', 10) for j in JOINTS
+        }
+        self._marker_pub = self.create_publisher(MarkerArray, '/arm/markers', 10)
+        self.create_service(
+            Trigger, '~/calibrate', self._on_calibrate, callback_group=ReentrantCallbackGroup()
+        )
+        self._diagnostics = Diagnostics(self, 'arm_kinematics', p['diagnostics_period_s'])
+        self._diagnostics.add('synchronisation', self._sync_status)
+        self._diagnostics.add('calibration', self._calibration_status)
+        if self._retry_calibration:
+            self._start_recording()
+        self.get_logger().info(
+            f'tracking the {model.side} arm ({p["mode"]} mode) from '
+            f'{", ".join(f"/{s}/imu/data" for s in self._segments)}'
+        )
+
+    # --- input -------------------------------------------------------------------------------
+
+    def _on_imu(self, segment: str, msg: Imu) -> None:
+        o = msg.orientation
+        orientation = (o.x, o.y, o.z, o.w)
+        self._received[segment] += 1
+        if msg.orientation_covariance[0] == -1.0 or not valid_orientation(orientation):
+            self._invalid[segment] += 1
+            return
+        w = msg.angular_velocity
+        sample = Sample(_stamp_ns(msg.header.stamp), orientation, (w.x, w.y, w.z))
+        sample_set = self._sync.add(segment, sample)
+        if sample_set is None:
+            return
+        self._record(sample_set)
+        state = self.process(sample_set)
+        self.publish(state, sample_set.stamp_ns)
+
+    def process(self, sample_set: SampleSet) -> ArmState:
+        """The per-sample-set computation (timed for diagnostics and bench/kinematics.py)."""
+        start = time.perf_counter()
+        state = self._tracker.process(
+            {s: sample.orientation_xyzw for s, sample in sample_set.samples.items()}
+        )
+        self._processing_s.append(time.perf_counter() - start)
+        return state
+
+    # --- output ------------------------------------------------------------------------------
+
+    def publish(self, state: ArmState, stamp_ns: int) -> None:
+        """Publish TF, joint states, joint poses and (rate-limited) markers for one state."""
+        stamp = _stamp(stamp_ns)
+        transforms = []
+        for link in state.links:
+            t = TransformStamped()
+            t.header.stamp = stamp
+            t.header.frame_id = link.parent
+            t.child_frame_id = link.child
+            tr, q = t.transform.translation, t.transform.rotation
+            tr.x, tr.y, tr.z = link.translation_m
+            q.x, q.y, q.z, q.w = link.rotation_xyzw
+            transforms.append(t)
+        self._tf.sendTransform(transforms)
+
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = list(JOINT_NAMES)
+        js.position = list(state.joint_angles_rad)
+        self._joint_pub.publish(js)
+
+        for joint, pub in self._pose_pubs.items():
+            pose = PoseStamped()
+            pose.header.stamp = stamp
+            pose.header.frame_id = 'arm_base'
+            pos, q = pose.pose.position, pose.pose.orientation
+            pos.x, pos.y, pos.z = state.positions_m[joint]
+            q.x, q.y, q.z, q.w = state.segment_orientations[JOINT_SEGMENT[joint]]
+            pub.publish(pose)
+
+        if (
+            self._last_marker_ns is None
+            or stamp_ns - self._last_marker_ns >= self._marker_period_ns
+        ):
+            self._last_marker_ns = stamp_ns
+            self._marker_pub.publish(self._markers(state, stamp))
+
+    @staticmethod
+    def _markers(state: ArmState, stamp: Time) -> MarkerArray:
+        points = [Point(x=p[0], y=p[1], z=p[2]) for p in state.positions_m.values()]
+        joints = Marker(ns='arm/joints', id=0, type=Marker.SPHERE_LIST, action=Marker.ADD)
+        joints.scale.x = joints.scale.y = joints.scale.z = 0.04
+        joints.color = _JOINT_COLOR
+        segments = Marker(ns='arm/segments', id=1, type=Marker.LINE_STRIP, action=Marker.ADD)
+        segments.scale.x = 0.02
+        segments.color = _MARKER_COLOR
+        for m in (joints, segments):
+            m.header.stamp = stamp
+            m.header.frame_id = 'arm_base'
+            m.pose.orientation.w = 1.0
+            m.points = points
+        return MarkerArray(markers=[joints, segments])
+
+    # --- calibration -------------------------------------------------------------------------
+
+    def _start_recording(self) -> None:
+        with self._lock:
+            self._recorder = NposeRecorder(self._window_ns, self._mounting, self._max_rate)
+            self._recorder_done.clear()
+
+    def _record(self, sample_set: SampleSet) -> None:
+        with self._lock:
+            if self._recorder is None or not self._recorder.add(sample_set):
+                return
+            recorder, self._recorder = self._recorder, None
+        self._last_result = self._apply(recorder)
+        self._recorder_done.set()
+        if self._retry_calibration and not self._last_result[0]:
+            self.get_logger().warning(f'calibration on start: {self._last_result[1]}; retrying')
+            self._start_recording()
+
+    def _apply(self, recorder: NposeRecorder) -> tuple[bool, str]:
+        try:
+            calibration = recorder.calibrate()
+        except CalibrationError as exc:
+            return False, f'refused: {exc}'
+        self._tracker.calibration = calibration
+        self._retry_calibration = False
+        message = f'calibrated from {recorder.count} sample sets: {calibration.summary()}'
+        self.get_logger().info(message)
+        return True, message
+
+    def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        with self._lock:
+            busy = self._recorder is not None
+        if busy:
+            response.success = False
+            response.message = 'refused: an N-pose recording is already running' + (
+                ' (calibrate_on_start)' if self._retry_calibration else ''
+            )
+            return response
+        self._start_recording()
+        timeout_s = self._window_ns / 1e9 + self._calibration_timeout_s
+        if not self._recorder_done.wait(timeout_s):
+            with self._lock:
+                recorder, self._recorder = self._recorder, None
+            silent = [s for s in self._segments if self._received[s] == 0]
+            response.success = False
+            response.message = (
+                f'refused: no complete {self._window_ns / 1e9:g} s N-pose window within '
+                f'{timeout_s:g} s ({0 if recorder is None else recorder.count} time-aligned '
+                f'sample sets' + (f'; no samples from {silent}' if silent else '') + ')'
+            )
+            return response
+        response.success, response.message = self._last_result
+        return response
+
+    # --- diagnostics -------------------------------------------------------------------------
+
+    def _sync_status(self) -> tuple[int, str, dict[str, Any]]:
+        c = self._sync.counters
+        values: dict[str, Any] = {'sample_sets': c.sets, 'skipped_total': c.skipped_total}
+        for s in self._segments:
+            values[f'{s}_received'] = self._received[s]
+            values[f'{s}_skipped'] = c.skipped[s]
+            values[f'{s}_out_of_order'] = c.out_of_order[s]
+            values[f'{s}_invalid_orientation'] = self._invalid[s]
+        if self._processing_s:
+            ordered = sorted(self._processing_s)
+            values['processing_p99_us'] = round(ordered[int(0.99 * (len(ordered) - 1))] * 1e6, 1)
+        silent = [s for s in self._segments if self._received[s] == 0]
+        if silent:
+            return ERROR, f'no samples from {", ".join(silent)}', values
+        if c.sets == 0:
+            return WARN, 'no time-aligned sample sets yet', values
+        if c.skipped_total or sum(self._invalid.values()):
+            return WARN, f'{c.sets} sets, {c.skipped_total} samples skipped', values
+        return OK, f'{c.sets} sets', values
+
+    def _calibration_status(self) -> tuple[int, str, dict[str, Any]]:
+        calibrated = not self._tracker.calibration.is_identity
+        values = {'calibrated': calibrated, 'last_attempt': self._last_result[1]}
+        if not calibrated:
+            return WARN, 'not calibrated (mounting rotations only); call ~/calibrate', values
+        return OK, self._tracker.calibration.summary(), values
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    sys.exit(run_node(ArmKinematicsNode, args))
+
+
+if __name__ == '__main__':
+    main()
