@@ -292,12 +292,13 @@ class ArmKinematicsNode(Node):
                 ' (calibrate_on_start)' if self._retry_calibration else ''
             )
             return response
+        received_before = dict(self._received)
         self._start_recording()
         timeout_s = self._window_ns / 1e9 + self._calibration_timeout_s
         if not self._recorder_done.wait(timeout_s):
             with self._lock:
                 recorder, self._recorder = self._recorder, None
-            silent = [s for s in self._segments if self._received[s] == 0]
+            silent = [s for s in self._segments if self._received[s] == received_before[s]]
             response.success = False
             response.message = (
                 f'refused: no complete {self._window_ns / 1e9:g} s N-pose window within '
