@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out or bag.with_name(bag.name.rstrip('/') + '_evaluation')
     progress = None if args.quiet else ProgressBar(sys.stderr, f'reading {bag.name}')
     try:
-        result = evaluate_bag(bag, config, out, progress=progress)
+        result = evaluate_bag(bag, config, out, args.spatial, args.temporal, progress=progress)
     except EvaluationError as exc:
         print(f'{prog}: {exc}', file=sys.stderr)
         return 1

@@ -121,15 +121,18 @@ def evaluate_tracks(
         )
     else:  # paper: eq. (15) needs a spatial alignment first; start from trusted stamps
         alignment = TimeAlignment('paper', reference_t_s=min(t.start_s for t in est.values()))
-        for _ in range(2):
+        # coarse pass over the whole range on few frames, then a fine pass near its result
+        for max_offset_s, frames in ((config.temporal.max_offset_s, 800), (0.05, 4000)):
             similarity, _ = _fit(_match(est, ref, alignment, config), config)
             alignment = paper_frame_matching(
                 est,
                 ref,
                 similarity,
-                max_offset_s=config.temporal.max_offset_s,
+                max_offset_s=max_offset_s,
                 gap_limit_s=config.gap_limit_s,
                 weights=config.temporal.paper_weights,
+                max_frames=frames,
+                around_s=alignment.offset_s,
             )
 
     matched = _match(est, ref, alignment, config)

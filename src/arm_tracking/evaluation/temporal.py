@@ -230,8 +230,13 @@ def paper_frame_matching(
     gap_limit_s: float,
     weights: Mapping[str, float] = PAPER_WEIGHTS,
     max_frames: int = 4000,
+    around_s: float = 0.0,
 ) -> TimeAlignment:
-    """Eq. (15): the whole-IMU-frame shift minimising the weighted mapped-joint distance."""
+    """Eq. (15): the whole-IMU-frame shift minimising the weighted mapped-joint distance.
+
+    Shifts within +-``max_offset_s`` of ``around_s`` are tried, each on up to ``max_frames``
+    OptiTrack frames spread over the recording.
+    """
     joints = [j for j in weights if j in imu and j in optitrack]
     if not joints:
         raise EvaluationError(
@@ -240,7 +245,8 @@ def paper_frame_matching(
     w = np.array([weights[j] for j in joints], dtype=np.float64)
     w = w / w.sum()  # eq. (15) constraint: sum of weights = 1
     period = float(np.median([imu[j].median_period_s() for j in joints]))
-    shifts = np.arange(-int(max_offset_s / period), int(max_offset_s / period) + 1)
+    centre = round(around_s / period)
+    shifts = centre + np.arange(-int(max_offset_s / period), int(max_offset_s / period) + 1)
     ref = min(imu[j].start_s for j in joints)
     costs = np.full(shifts.shape[0], np.inf)
     frames = {}

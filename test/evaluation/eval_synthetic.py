@@ -1,0 +1,85 @@
+"""Synthetic arm sessions with known truth for the evaluation tests.
+
+A shoulder-elbow-wrist chain moves by sums of sinusoids (elbow always bent, so the three joints
+are never collinear). The IMU side samples it at ``imu_rate_hz`` in arm_base on its clock; the
+OptiTrack side samples it at ``gt_rate_hz`` mapped by a known Sim(3), stamped on a clock with
+``t_optitrack = t_imu + offset_s + skew * (t_imu - t0)``, plus Gaussian noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from arm_tracking.evaluation import Similarity, Track
+
+T0_S = 1_700_000_000.0
+JOINTS = ('shoulder', 'elbow', 'wrist')
+
+
+def arm_positions(t_s: np.ndarray) -> np.ndarray:
+    """(N, 3, 3): shoulder (fixed), elbow, wrist in arm_base at session time t_s."""
+    a1 = 0.6 * np.sin(2 * np.pi * 0.23 * t_s) + 0.3 * np.sin(2 * np.pi * 0.71 * t_s + 1)
+    a2 = 0.5 * np.sin(2 * np.pi * 0.17 * t_s + 0.5) + 0.2 * np.sin(2 * np.pi * 0.53 * t_s)
+    a3 = 0.9 + 0.5 * np.sin(2 * np.pi * 0.31 * t_s + 2) + 0.2 * np.sin(2 * np.pi * 1.1 * t_s)
+    upper = Rotation.from_euler('xyz', np.stack([a1, a2, 0.3 * a1], axis=1))
+    elbow = upper.apply([0.0, 0.0, -0.30])
+    fore = upper * Rotation.from_euler('y', -a3[:, None])
+    wrist = elbow + fore.apply([0.0, 0.0, -0.25])
+    return np.stack([np.zeros_like(elbow), elbow, wrist], axis=1)
+
+
+TRUE_SIMILARITY = Similarity(
+    1.02,
+    Rotation.from_euler('zyx', [30.0, -20.0, 10.0], degrees=True).as_matrix(),
+    np.array([0.5, -1.0, 1.2]),
+)
+
+
+@dataclass
+class Session:
+    estimate: dict[str, Track]
+    reference: dict[str, Track]
+    similarity: Similarity
+    offset_s: float
+    skew: float
+
+
+def make_session(
+    duration_s: float = 30.0,
+    imu_rate_hz: float = 400.0,
+    gt_rate_hz: float = 240.0,
+    offset_s: float = 0.0123,
+    skew: float = 0.0,
+    noise_m: float = 0.0,
+    similarity: Similarity = TRUE_SIMILARITY,
+    seed: int = 1,
+    motion: bool = True,
+    gt_every: int | None = None,
+) -> Session:
+    """``gt_every``: OptiTrack stamps are every n-th IMU stamp (exact matches, no skew)."""
+    rng = np.random.default_rng(seed)
+    t_imu = T0_S + np.arange(0.0, duration_s, 1.0 / imu_rate_hz)
+    # OptiTrack stamps cover the same physical span (minus a margin) on its own clock.
+    t_gt = T0_S + offset_s + 0.2 + np.arange(0.0, duration_s - 0.6, 1.0 / gt_rate_hz)
+    if gt_every is not None:
+        t_gt = t_imu[int(0.2 * imu_rate_hz) : -int(0.4 * imu_rate_hz) : gt_every] + offset_s
+    t_gt_on_imu_clock = (t_gt - offset_s + skew * T0_S) / (1.0 + skew)
+    phys = (
+        (lambda t: arm_positions(t - T0_S))
+        if motion
+        else (lambda t: np.broadcast_to(arm_positions(np.zeros(1)), (t.shape[0], 3, 3)).copy())
+    )
+    p_imu = phys(t_imu)
+    p_gt = similarity.apply(phys(t_gt_on_imu_clock)) + rng.normal(
+        scale=noise_m, size=(t_gt.shape[0], 3, 3)
+    )
+    estimate = {j: Track.cleaned(t_imu, p_imu[:, k], f'imu:{j}') for k, j in enumerate(JOINTS)}
+    reference = {j: Track.cleaned(t_gt, p_gt[:, k], f'gt:{j}') for k, j in enumerate(JOINTS)}
+    return Session(estimate, reference, similarity, offset_s, skew)
+
+
+def rotation_error_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(Rotation.from_matrix(a.T @ b).magnitude()))

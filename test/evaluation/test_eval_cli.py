@@ -1,0 +1,167 @@
+"""``arm-tracking evaluate`` end to end on real rosbag2 files (pose topics and raw IMU)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from eval_synthetic import make_session
+
+from arm_tracking.bagio import PoseSeries, write_bag
+from arm_tracking.cli import main
+
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+
+
+def _pose(track, frame, shift_s=0.0):
+    n = len(track)
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    stamp = np.rint((track.t_s + shift_s) * 1e9).astype(np.int64)
+    return PoseSeries(stamp, frame, track.position_m, q)
+
+
+def _pose_bag(path, session, storage='sqlite3', only=None, shift_s=0.0):
+    series = {}
+    for j, t in session.estimate.items():
+        series[f'/arm/{j}/pose'] = _pose(t, 'arm_base')
+    for j, t in session.reference.items():
+        series[f'/optitrack/rigid_bodies/{j}/pose'] = _pose(t, 'optitrack', shift_s)
+    if only is not None:
+        series = {k: v for k, v in series.items() if k in only}
+    write_bag(path, series, storage=storage)
+    return path
+
+
+@pytest.fixture(scope='module')
+def session():
+    return make_session(duration_s=20.0, offset_s=0.0123, noise_m=0.001)
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_evaluate_pose_bag_writes_the_results_folder(tmp_path, capsys, session, storage):
+    bag = _pose_bag(tmp_path / 'bag', session, storage)
+    out = tmp_path / 'out'
+    assert main(['evaluate', str(bag), '--out', str(out), '--quiet']) == 0
+    stdout = capsys.readouterr().out
+    assert 'wrist' in stdout and 'rmse' in stdout and str(out) in stdout
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['schema'] == 'arm_tracking.metrics/1'
+    assert set(metrics) == {
+        'schema',
+        'source',
+        'duration_s',
+        'samples',
+        'temporal',
+        'spatial',
+        'joints',
+    }
+    assert set(metrics['temporal']) == {'method', 'offset_s', 'skew'}
+    assert set(metrics['spatial']) == {'method', 'scale', 'rotation_xyzw', 'translation'}
+    assert metrics['temporal']['method'] == 'xcorr'
+    assert abs(metrics['temporal']['offset_s'] - session.offset_s) < 0.5e-3
+    assert metrics['spatial']['scale'] == pytest.approx(session.similarity.scale, rel=1e-3)
+    assert list(metrics['joints']) == ['shoulder', 'elbow', 'wrist']
+    for j in metrics['joints'].values():
+        assert j['rmse']['x'] == pytest.approx(0.001, rel=0.1)  # the added noise
+    rows = (out / 'errors.csv').read_text().splitlines()
+    assert rows[0] == 't,joint,ex,ey,ez,e_norm'
+    assert len(rows) - 1 == sum(j['n'] for j in metrics['joints'].values())
+    _, joint, ex, ey, ez, en = rows[1].split(',')
+    assert joint == 'shoulder'
+    assert float(en) == pytest.approx(np.linalg.norm([float(ex), float(ey), float(ez)]), abs=2e-9)
+    for name in (
+        'error_shoulder.png',
+        'error_elbow.png',
+        'error_wrist.png',
+        'trajectories_3d.png',
+    ):
+        assert (out / name).read_bytes()[:8] == PNG_SIGNATURE
+    report = (out / 'report.md').read_text()
+    assert '| wrist |' in report and 'xcorr' in report and 'umeyama' in report
+    tum = (out / 'tum' / 'wrist_optitrack.tum').read_text().splitlines()
+    assert len(tum) == metrics['joints']['wrist']['n'] and len(tum[0].split()) == 8
+
+
+def test_fit_window_scores_only_the_rest(tmp_path, capsys, session):
+    bag = _pose_bag(tmp_path / 'bag', session)
+    out = tmp_path / 'out'
+    code = main(
+        [
+            'evaluate',
+            str(bag),
+            '--out',
+            str(out),
+            '--quiet',
+            '--no-plots',
+            '--fit-window',
+            '0',
+            '8',
+            '--spatial',
+            'three-point',
+            '--temporal',
+            'paper',
+        ]
+    )
+    assert code == 0
+    metrics = json.loads((out / 'metrics.json').read_text())
+    t0 = min(t.start_s for t in session.reference.values())
+    times = np.loadtxt(out / 'errors.csv', delimiter=',', skiprows=1, usecols=0)
+    assert times.min() >= t0 + 8.0
+    total = len(session.reference['wrist'])
+    assert 0 < metrics['joints']['wrist']['n'] < total
+    assert metrics['spatial']['method'] == 'three-point'
+    assert metrics['temporal']['method'] == 'paper'
+    assert 'scored on the rest' in (out / 'report.md').read_text()
+    assert not list(out.glob('*.png'))
+
+
+def test_missing_topic_lists_what_the_bag_has(tmp_path, capsys, session):
+    keep = {'/arm/shoulder/pose', '/optitrack/rigid_bodies/wrist/pose'}
+    bag = _pose_bag(tmp_path / 'bag', session, only=keep)
+    assert main(['evaluate', str(bag), '--out', str(tmp_path / 'o'), '--quiet']) == 1
+    err = capsys.readouterr().err
+    assert '/arm/elbow/pose' in err
+    assert '/arm/shoulder/pose (geometry_msgs/msg/PoseStamped)' in err
+    assert '/optitrack/rigid_bodies/wrist/pose (geometry_msgs/msg/PoseStamped)' in err
+    assert not (tmp_path / 'o').exists()
+
+
+def test_no_time_overlap_and_too_few_samples(tmp_path, capsys, session):
+    bag = _pose_bag(tmp_path / 'late', session, shift_s=100.0)
+    assert main(['evaluate', str(bag), '--out', str(tmp_path / 'o1'), '--quiet']) == 1
+    assert 'no time overlap' in capsys.readouterr().err
+    short = make_session(duration_s=0.7, gt_rate_hz=10.0)
+    bag = _pose_bag(tmp_path / 'short', short)
+    assert main(['evaluate', str(bag), '--out', str(tmp_path / 'o2'), '--quiet']) == 1
+    assert 'too few samples' in capsys.readouterr().err
+
+
+def test_bad_config_and_missing_bag_exit_with_a_message(tmp_path, capsys):
+    cfg = tmp_path / 'c.yaml'
+    cfg.write_text('gap_limit_s: -1\n')
+    assert main(['evaluate', str(tmp_path / 'x'), '--config', str(cfg)]) == 2
+    assert 'gap_limit_s' in capsys.readouterr().err
+    assert main(['evaluate', str(tmp_path / 'absent'), '--quiet']) == 1
+    assert 'no such bag' in capsys.readouterr().err
+
+
+def test_raw_imu_bag_runs_the_kinematics_offline(tmp_path, capsys):
+    from arm_tracking.simulation.session import SessionConfig, simulate_session
+
+    sim = simulate_session(SessionConfig(duration_s=12.0, seed=3))
+    bag = tmp_path / 'raw'
+    write_bag(bag, sim.to_series())
+    out = tmp_path / 'out'
+    assert main(['evaluate', str(bag), '--out', str(out), '--quiet', '--no-plots']) == 0
+    metrics = json.loads((out / 'metrics.json').read_text())
+    truth = sim.ground_truth()
+    assert metrics['spatial']['scale'] == pytest.approx(truth.spatial.scale, rel=0.01)
+    assert metrics['joints']['wrist']['rmse']['norm'] < 0.03
+    report = (out / 'report.md').read_text()
+    assert 'computed offline (direct kinematics' in report

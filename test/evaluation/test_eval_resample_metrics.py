@@ -1,0 +1,118 @@
+"""Resampling without crossing gaps, metric definitions, config parsing, Motive CSV input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from arm_tracking.evaluation import EvaluationConfig, EvaluationError
+from arm_tracking.evaluation.metrics import joint_metrics
+from arm_tracking.evaluation.motive_csv import read_motive_csv
+from arm_tracking.evaluation.resample import (
+    clean_series,
+    find_gaps,
+    interpolate_orientations,
+    interpolate_positions,
+)
+
+
+def test_linear_interpolation_is_exact_for_linear_motion_and_stops_at_gaps():
+    t = np.r_[np.arange(0.0, 1.0, 0.01), np.arange(1.5, 2.0, 0.01)]  # 0.51 s dropout
+    p = np.column_stack([t, 2 * t, -t])
+    q = np.array([0.005, 0.5, 0.995, 1.2, 1.505, 1.99, 2.5, -0.1])
+    out = interpolate_positions(t, p, q, gap_limit_s=0.1)
+    valid = np.isfinite(out[:, 0])
+    np.testing.assert_array_equal(valid, [True, True, False, False, True, True, False, False])
+    np.testing.assert_allclose(out[valid], np.column_stack([q, 2 * q, -q])[valid], atol=1e-12)
+    assert find_gaps(t, 0.1) == [(pytest.approx(0.99), pytest.approx(1.5))]
+
+
+def test_slerp_halfway_and_invalid_across_gaps():
+    t = np.array([0.0, 1.0, 5.0])
+    r = Rotation.from_euler('z', [[0.0], [90.0], [90.0]], degrees=True)
+    q, ok = interpolate_orientations(t, r.as_quat(), np.array([0.5, 3.0]), gap_limit_s=1.5)
+    np.testing.assert_array_equal(ok, [True, False])
+    assert Rotation.from_quat(q[0]).magnitude() == pytest.approx(np.radians(45.0))
+    assert np.all(np.isnan(q[1]))
+
+
+def test_clean_series_sorts_and_drops_bad_rows():
+    t = np.array([3.0, 1.0, 2.0, 2.0, np.nan])
+    v = np.array([[3.0], [1.0], [2.0], [2.5], [9.0]])
+    v[0, 0] = np.inf
+    tc, vc, dropped = clean_series(t, v, 'x')
+    np.testing.assert_array_equal(tc, [1.0, 2.0])
+    np.testing.assert_array_equal(vc[:, 0], [1.0, 2.0])
+    assert dropped == 3
+
+
+def test_joint_metrics_definitions():
+    e = np.array([[0.003, 0.0, -0.004], [-0.003, 0.0, 0.004], [0.003, 0.0, 0.0]])
+    m = joint_metrics(e)
+    assert set(m) == {'n', 'rmse', 'mean', 'std', 'max_abs', 'median_norm', 'p95_norm'}
+    assert set(m['rmse']) == {'x', 'y', 'z', 'norm'} and set(m['mean']) == {'x', 'y', 'z'}
+    assert m['n'] == 3
+    assert m['rmse']['x'] == pytest.approx(0.003)
+    assert m['rmse']['norm'] == pytest.approx(np.sqrt((0.025e-3 * 2 + 0.009e-3) / 3))
+    assert m['mean']['x'] == pytest.approx(0.001)
+    assert m['rmse']['x'] ** 2 == pytest.approx(m['mean']['x'] ** 2 + m['std']['x'] ** 2)
+    assert m['max_abs'] == pytest.approx({'x': 0.003, 'y': 0.0, 'z': 0.004, 'norm': 0.005})
+    assert m['median_norm'] == pytest.approx(0.005)
+
+
+def test_config_defaults_match_the_documented_yaml(repo_root):
+    from_file = EvaluationConfig.from_yaml(repo_root / 'config' / 'evaluate.yaml')
+    assert from_file == EvaluationConfig()
+    assert from_file.temporal.paper_weights == {'shoulder': 0.6, 'elbow': 0.3, 'wrist': 0.1}
+
+
+def test_config_errors_name_the_key(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('spatial: {method: umeyama, colour: red}\n')
+    with pytest.raises(EvaluationError, match=r'unknown key.*colour'):
+        EvaluationConfig.from_yaml(bad)
+    bad.write_text('temporal: {method: magic}\n')
+    with pytest.raises(EvaluationError, match=r"temporal\.method 'magic'"):
+        EvaluationConfig.from_yaml(bad)
+    bad.write_text('fit_window_s: [5, 1]\n')
+    with pytest.raises(EvaluationError, match='fit_window_s'):
+        EvaluationConfig.from_yaml(bad)
+    ok = tmp_path / 'ok.yaml'
+    ok.write_text('joints:\n  wrist: {reference: /optitrack/rigid_bodies/hand/pose}\n')
+    c = EvaluationConfig.from_yaml(ok)
+    assert list(c.joints) == ['wrist']
+    assert c.joints['wrist'].estimate == '/arm/wrist/pose'
+    assert c.joints['wrist'].reference == '/optitrack/rigid_bodies/hand/pose'
+
+
+MOTIVE_CSV = (
+    'Format Version,1.23,Take Name,Take 1,Capture Frame Rate,120.000000,Rotation Type,'
+    'Quaternion,Length Units,Millimeters,Coordinate Space,Global\n'
+    """
+
+,Type,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body
+,Name,wrist,wrist,wrist,wrist,wrist,wrist,wrist,wrist
+,ID,1,1,1,1,1,1,1,1
+,,Rotation,Rotation,Rotation,Rotation,Position,Position,Position,Mean Marker Error
+Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,
+0,0.000000,0,0,0,1,100.0,200.0,300.0,0.1
+1,0.008333,0,0,0,1,101.0,201.0,301.0,0.1
+2,0.016667,,,,,,,,
+"""
+)
+
+
+def test_motive_csv_rigid_body_positions_in_metres(tmp_path):
+    path = tmp_path / 'take.csv'
+    path.write_text(MOTIVE_CSV)
+    csv = read_motive_csv(path)
+    assert csv.header['Length Units'] == 'Millimeters'
+    np.testing.assert_allclose(csv.t_s, [0.0, 0.008333, 0.016667])
+    np.testing.assert_allclose(
+        csv.positions_m['wrist'][:2], [[0.1, 0.2, 0.3], [0.101, 0.201, 0.301]]
+    )
+    assert np.all(np.isnan(csv.positions_m['wrist'][2]))  # not tracked in that frame
+    path.write_text('time,x\n0,1\n')
+    with pytest.raises(EvaluationError, match='not a Motive CSV'):
+        read_motive_csv(path)
