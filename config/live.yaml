@@ -30,7 +30,22 @@
 
 # --- natnet_bridge ---
 /**/natnet_bridge:
-  ros__parameters: {}
+  ros__parameters:
+    server_address: 127.0.0.1        # Motive host (IPv4)
+    local_interface: 0.0.0.0         # local interface joining the multicast group (0.0.0.0: by route)
+    multicast_group: 239.255.42.99   # Motive streaming pane: Multicast Interface
+    command_port: 1510
+    data_port: 1511
+    connection_type: multicast       # multicast | unicast (Motive: Transmission Type)
+    up_axis: y                       # what Motive streams; y is converted to Z-up (REP 103)
+    frame_id: optitrack
+    rigid_bodies: ''                 # 'motive_name[:published_name], ...'; empty: all bodies
+    publish_markers: true
+    publish_tf: true
+    silence_timeout_s: 0.5           # no frame this long: handshake again
+    keepalive_period_s: 1.0          # unicast keep-alive
+    echo_period_s: 1.0               # clock-sync echo requests
+    diagnostics_period_s: 1.0
 
 # --- evaluator ---
 /**/evaluator:
