@@ -145,3 +145,26 @@ def euler_from_enu(rpy_deg: Sequence[float], frame: int) -> tuple[float, ...]:
     if frame not in _FRAME_MATRIX:
         return tuple(rpy_deg)
     return matrix_to_euler(matrix_from_enu(euler_to_matrix(*rpy_deg), frame))
+
+
+def matrix_to_quaternion_xyzw(
+    rows: Sequence[Sequence[float]],
+) -> tuple[float, float, float, float]:
+    """Row-major rotation matrix -> unit quaternion (x, y, z, w), w >= 0 (Shepperd's method)."""
+    m00, m01, m02 = rows[0][0], rows[0][1], rows[0][2]
+    m10, m11, m12 = rows[1][0], rows[1][1], rows[1][2]
+    m20, m21, m22 = rows[2][0], rows[2][1], rows[2][2]
+    trace = m00 + m11 + m22
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s)
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        q = (0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        q = ((m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        q = ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
+    return (-q[0], -q[1], -q[2], -q[3]) if q[3] < 0.0 else q

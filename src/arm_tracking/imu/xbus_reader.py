@@ -68,6 +68,10 @@ class XbusReader:
     def pending_bytes(self) -> int:
         return len(self._buf)
 
+    def discard_pending(self) -> None:
+        """Drop buffered bytes of an unfinished frame (the stream they belonged to ended)."""
+        self._buf.clear()
+
     def reset_sequence(self) -> None:
         """Forget the last packet counter (after a reconnect the numbering restarts)."""
         self._last_counter = None

@@ -1,0 +1,317 @@
+"""``imu_driver``: one serial IMU -> ``imu/data``, ``imu/data_raw``, ``imu/mag``, ``/diagnostics``.
+
+Run one per sensor in the segment's namespace (``/upper_arm``, ``/forearm``, ``/hand``): frame
+id defaults to ``<segment>_imu``. Protocols: ``xbus`` (Xsens MTi, configured by the driver or
+listened to), ``line`` (the home-made Bluetooth IMU's text lines), ``witmotion`` (0x55 frames).
+
+- The port is read on its own thread (:class:`ImuSerialLink`); the executor only runs the
+  diagnostics timer. Messages are published from that thread.
+- Stamps are measurement times on this node's clock: the device sample clock mapped through a
+  jitter/drift filter (arrival times when the protocol carries no clock).
+- Orientation is the sensor frame's orientation in ENU (REP 103, x, y, z, w). The mounting
+  rotation (segment -> sensor) is not applied here: ``arm_kinematics`` takes it from its config,
+  so this topic always describes the sensor itself.
+- Covariances follow REP 145 from the ``*_stddev`` parameters; ``imu/data_raw`` carries
+  orientation_covariance[0] = -1 (not provided).
+- When the device disappears the node keeps running, reports ERROR on /diagnostics and
+  reconnects with back-off, reconfiguring the device when it returns.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu, MagneticField
+
+from arm_tracking.imu.covariance import NOT_PROVIDED, diagonal_covariance
+from arm_tracking.imu.imu_sample import ImuSample
+from arm_tracking.imu.line_protocol import (
+    ACCELERATION_UNITS,
+    CHECKSUM_MODES,
+    DEFAULT_FIELDS,
+    MAGNETIC_UNITS,
+    RATE_UNITS,
+    TIME_UNITS,
+    LineFormat,
+)
+from arm_tracking.imu.serial_link import (
+    PROTOCOLS,
+    STATE_CONNECTING,
+    STATE_STREAMING,
+    ImuSerialLink,
+    LinkSettings,
+)
+from arm_tracking.imu.xbus_ids import MAGNETIC_FIELD_AU_TESLA, StatusFlag
+from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
+from arm_tracking.nodes._params import Param, declare_parameters
+from arm_tracking.nodes._runtime import run_node
+
+PARAMETERS: tuple[Param, ...] = (
+    Param('port', '/dev/ttyUSB0', 'serial device to open (a stable /dev/serial/by-id link)'),
+    Param('baud', 115200, 'baud rate of the device when the port opens', 'bit/s', 4800, 4000000),
+    Param('protocol', 'xbus', 'wire protocol of the device', choices=PROTOCOLS),
+    Param('rate_hz', 400, 'xbus: output rate requested from the device', 'Hz', 1, 400),
+    Param(
+        'configure_device',
+        True,
+        'xbus: configure output, baud rate and measurement mode; false = listen only',
+    ),
+    Param(
+        'target_baud',
+        0,
+        'xbus: baud rate to switch to; 0 = keep the current one if it carries the output, '
+        'else the smallest that does',
+        'bit/s',
+        0,
+        4000000,
+    ),
+    Param('with_magnetic_field', True, 'xbus: request the magnetic field (at <= 100 Hz)'),
+    Param('frame_id', '', "header frame id; '' = '<segment>_imu' from the node namespace"),
+    Param('orientation_stddev_rad', 0.0175, 'orientation standard deviation', 'rad', 0.0, 10.0),
+    Param(
+        'angular_velocity_stddev_rad_s',
+        0.005,
+        'angular velocity standard deviation',
+        'rad/s',
+        0.0,
+        10.0,
+    ),
+    Param(
+        'linear_acceleration_stddev_m_s2',
+        0.02,
+        'linear acceleration standard deviation',
+        'm/s^2',
+        0.0,
+        100.0,
+    ),
+    Param('magnetic_field_stddev_tesla', 5e-7, 'magnetic field standard deviation', 'T', 0.0, 1.0),
+    Param(
+        'magnetic_field_au_tesla',
+        MAGNETIC_FIELD_AU_TESLA,
+        'xbus: tesla per arbitrary unit of the MTi magnetic field (the local field strength)',
+        'T',
+        1e-9,
+        1e-2,
+    ),
+    Param(
+        'witmotion_magnetic_lsb_tesla',
+        1e-7,
+        'witmotion: tesla per magnetometer count',
+        'T',
+        1e-12,
+        1e-2,
+    ),
+    Param('line_fields', list(DEFAULT_FIELDS), 'line: field names in line order'),
+    Param('line_tag', 'AIMU', "line: sentence tag after '$' ('' = no tag)"),
+    Param('line_time_unit', 'ms', 'line: unit of the time field', choices=tuple(TIME_UNITS)),
+    Param(
+        'line_acceleration_unit',
+        'm/s2',
+        'line: unit of acceleration',
+        choices=tuple(ACCELERATION_UNITS),
+    ),
+    Param('line_rate_unit', 'rad/s', 'line: unit of angular rate', choices=tuple(RATE_UNITS)),
+    Param(
+        'line_magnetic_unit', 'uT', 'line: unit of magnetic field', choices=tuple(MAGNETIC_UNITS)
+    ),
+    Param('line_checksum', 'optional', 'line: *HH checksum policy', choices=CHECKSUM_MODES),
+    Param(
+        'use_device_clock',
+        True,
+        'stamp from the device sample clock (filtered); false = arrival time',
+    ),
+    Param(
+        'clock_time_constant_s',
+        20.0,
+        'averaging window of the device-clock filter',
+        's',
+        1.0,
+        600.0,
+    ),
+    Param('reconnect_min_s', 0.2, 'first wait before reconnecting', 's', 0.01, 60.0),
+    Param('reconnect_max_s', 5.0, 'longest wait between reconnect attempts', 's', 0.1, 600.0),
+    Param('stale_after_s', 1.0, 'no sample for this long while connected = WARN', 's', 0.05, 60.0),
+    Param('diagnostics_period_s', 1.0, 'period of /diagnostics', 's', 0.1, 60.0),
+)
+
+
+def default_frame_id(namespace: str) -> str:
+    """``/upper_arm`` -> ``upper_arm_imu``; the root namespace -> ``imu``."""
+    segment = namespace.strip('/').replace('/', '_')
+    return f'{segment}_imu' if segment else 'imu'
+
+
+def _status_names(status: int | None) -> str:
+    if status is None:
+        return ''
+    return ' '.join(f.name or '' for f in StatusFlag if status & f)
+
+
+class ImuDriverNode(Node):
+    """Wiring only: parameters -> :class:`ImuSerialLink` -> messages and diagnostics."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('imu_driver', **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self.params = p
+        self.frame_id = p['frame_id'] or default_frame_id(self.get_namespace())
+        self._stale_after_s = p['stale_after_s']
+        self.pub_data = self.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
+        self.pub_raw = self.create_publisher(Imu, 'imu/data_raw', qos_profile_sensor_data)
+        self.pub_mag = self.create_publisher(MagneticField, 'imu/mag', qos_profile_sensor_data)
+        self._msg_data = self._imu_message(p, with_orientation=True)
+        self._msg_raw = self._imu_message(p, with_orientation=False)
+        self._msg_mag = MagneticField()
+        self._msg_mag.header.frame_id = self.frame_id
+        self._msg_mag.magnetic_field_covariance = list(
+            diagonal_covariance(p['magnetic_field_stddev_tesla'])
+        )
+        line_format = LineFormat(
+            fields=tuple(p['line_fields']),
+            tag=p['line_tag'],
+            time_unit=p['line_time_unit'],
+            acceleration_unit=p['line_acceleration_unit'],
+            rate_unit=p['line_rate_unit'],
+            magnetic_unit=p['line_magnetic_unit'],
+            checksum=p['line_checksum'],
+        )
+        settings = LinkSettings(
+            port=p['port'],
+            baud=p['baud'],
+            protocol=p['protocol'],
+            rate_hz=p['rate_hz'],
+            configure_device=p['configure_device'],
+            target_baud=p['target_baud'],
+            with_magnetic_field=p['with_magnetic_field'],
+            magnetic_field_au_tesla=p['magnetic_field_au_tesla'],
+            witmotion_magnetic_lsb_tesla=p['witmotion_magnetic_lsb_tesla'],
+            line_format=line_format,
+            clock_time_constant_s=p['clock_time_constant_s'],
+            use_device_clock=p['use_device_clock'],
+            reconnect_min_s=p['reconnect_min_s'],
+            reconnect_max_s=p['reconnect_max_s'],
+        )
+        self.published = {'data': 0, 'data_raw': 0, 'mag': 0}
+        self._rate_window = (time.monotonic(), 0)
+        self._rate_hz = 0.0
+        self.diagnostics = Diagnostics(
+            self, f'{p["protocol"]}:{p["port"]}', p['diagnostics_period_s']
+        )
+        self.diagnostics.add('connection', self._diagnose)
+        self.link = ImuSerialLink(
+            settings, self._publish, lambda: self.get_clock().now().nanoseconds, self._log
+        )
+        self.link.start()
+
+    # --- messages ---------------------------------------------------------------------------
+
+    def _imu_message(self, p: dict[str, Any], with_orientation: bool) -> Imu:
+        msg = Imu()
+        msg.header.frame_id = self.frame_id
+        msg.orientation_covariance = list(
+            diagonal_covariance(p['orientation_stddev_rad']) if with_orientation else NOT_PROVIDED
+        )
+        msg.angular_velocity_covariance = list(
+            diagonal_covariance(p['angular_velocity_stddev_rad_s'])
+        )
+        msg.linear_acceleration_covariance = list(
+            diagonal_covariance(p['linear_acceleration_stddev_m_s2'])
+        )
+        return msg
+
+    def _publish(self, sample: ImuSample, stamp_ns: int) -> None:
+        """Called on the link thread for every sample (messages are reused, fields rewritten)."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        gyro = sample.angular_velocity_rad_s
+        acc = sample.linear_acceleration_m_s2
+        q = sample.orientation_xyzw
+        for msg, publisher, key, wanted in (
+            (self._msg_data, self.pub_data, 'data', q is not None),
+            (self._msg_raw, self.pub_raw, 'data_raw', gyro is not None or acc is not None),
+        ):
+            if not wanted:
+                continue
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            if q is not None and key == 'data':
+                o = msg.orientation
+                o.x, o.y, o.z, o.w = q
+            if gyro is not None:
+                v = msg.angular_velocity
+                v.x, v.y, v.z = gyro
+            if acc is not None:
+                a = msg.linear_acceleration
+                a.x, a.y, a.z = acc
+            publisher.publish(msg)
+            self.published[key] += 1
+        mag = sample.magnetic_field_tesla
+        if mag is not None:
+            m = self._msg_mag
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
+            f = m.magnetic_field
+            f.x, f.y, f.z = mag
+            self.pub_mag.publish(m)
+            self.published['mag'] += 1
+
+    # --- diagnostics ------------------------------------------------------------------------
+
+    def _log(self, level: str, text: str) -> None:
+        # rclpy loggers want one severity per call site, hence three calls
+        logger = self.get_logger()
+        if level == 'error':
+            logger.error(text)
+        elif level == 'warn':
+            logger.warning(text)
+        else:
+            logger.info(text)
+
+    def _diagnose(self) -> tuple[int, str, dict[str, Any]]:
+        link = self.link
+        now = time.monotonic()
+        t0, n0 = self._rate_window
+        if now - t0 > 0:
+            self._rate_hz = (link.samples - n0) / (now - t0)
+        self._rate_window = (now, link.samples)
+        stats = link.stats()
+        info = link.device_info
+        values: dict[str, Any] = {
+            'state': link.state,
+            'rate_hz': f'{self._rate_hz:.1f}',
+            'samples': link.samples,
+            'connects': link.connects,
+            'device_id': info.device_id,
+            'product_code': info.product_code,
+            'firmware': info.firmware,
+            'baud': info.baud,
+            'clock_skew_ppm': f'{link.clock_filter.skew * 1e6:.1f}',
+            'clock_outliers': link.clock_filter.rejected,
+            **{f'published_{k}': v for k, v in self.published.items()},
+            **stats,
+        }
+        values['status_flags'] = _status_names(stats.get('status_word'))
+        if link.state != STATE_STREAMING:
+            level = ERROR if link.state != STATE_CONNECTING or link.last_error else WARN
+            return level, link.last_error or f'{link.state} {link.settings.port}', values
+        if now - link.last_sample_monotonic > self._stale_after_s:
+            return WARN, f'no samples for {now - link.last_sample_monotonic:.1f} s', values
+        if stats.get('device_errors'):
+            return WARN, 'device reported errors: ' + ', '.join(stats['device_errors']), values
+        clipped = stats.get('clipped_samples') or {}
+        if any(clipped.values()):
+            return WARN, f'sensor clipping: {clipped}', values
+        return OK, f'streaming at {self._rate_hz:.0f} Hz', values
+
+    def close(self) -> None:
+        self.link.stop()
+
+    def destroy_node(self) -> None:
+        self.link.stop()
+        super().destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    sys.exit(run_node(ImuDriverNode, args))
