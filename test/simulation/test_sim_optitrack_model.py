@@ -65,3 +65,13 @@ def test_markers_surround_the_rigid_body_at_fixed_distances(session: Session) ->
     assert np.all(distances > 0.02)
     orientation = Rotation.from_quat(body.orientation_xyzw)
     assert np.allclose(np.linalg.norm(orientation.as_quat(), axis=1), 1.0)
+
+
+def test_bag_frame_is_the_bridge_conversion_of_the_motive_frame() -> None:
+    """The simulated bag's Z-up optitrack frame is what natnet_bridge publishes (up_axis y)."""
+    from arm_tracking.natnet.bridge import y_up_to_z_up_position
+    from arm_tracking.simulation.optitrack_model import Z_UP_FROM_MOTIVE_Y_UP
+
+    for axis in np.eye(3):
+        converted = y_up_to_z_up_position((axis[0], axis[1], axis[2]))
+        np.testing.assert_allclose(Z_UP_FROM_MOTIVE_Y_UP @ axis, converted)

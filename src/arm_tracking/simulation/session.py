@@ -28,8 +28,8 @@ from arm_tracking.kinematics import ArmModel
 from arm_tracking.simulation.imu_model import ImuErrorConfig, ImuSamples, ImuSensorModel
 from arm_tracking.simulation.motion import MotionConfig, generate_motion
 from arm_tracking.simulation.optitrack_model import (
-    MOTIVE_Y_UP_FROM_Z_UP,
     RIGID_BODIES,
+    Z_UP_FROM_MOTIVE_Y_UP,
     ClockModel,
     OptiTrackConfig,
     OptiTrackModel,
@@ -54,7 +54,7 @@ OPTITRACK_FRAMES = ('y_up', 'z_up')
 class SessionConfig:
     """Everything that defines a session. ``optitrack_frame`` is the frame of the bag's
     ``optitrack`` poses: 'y_up' as Motive streams them, or 'z_up' as the NatNet bridge
-    publishes them with ``up_axis: z`` (x_ros = z_motive, y_ros = x_motive, z_ros = y_motive)."""
+    publishes them by default (``up_axis: y`` converted: (x, y, z)_motive -> (x, −z, y))."""
 
     duration_s: float = 30.0
     seed: int = 0
@@ -125,7 +125,7 @@ class Session:
         bag_rotation = (
             Rotation.identity()
             if config.optitrack_frame == 'y_up'
-            else Rotation.from_matrix(MOTIVE_Y_UP_FROM_Z_UP).inv()
+            else Rotation.from_matrix(Z_UP_FROM_MOTIVE_Y_UP)
         )
         self.bag_from_motive = bag_rotation
         self.spatial = self.optitrack.to_motive.then(bag_rotation)
