@@ -12,7 +12,12 @@ from arm_tracking.kinematics.model import (
     SIDES,
     ArmModel,
 )
-from arm_tracking.kinematics.positions import MODES, forward_kinematics_poe, joint_positions
+from arm_tracking.kinematics.positions import (
+    MODES,
+    forward_kinematics_poe,
+    joint_angles_and_positions,
+    joint_positions,
+)
 
 __all__ = [
     'JOINTS',
@@ -26,6 +31,7 @@ __all__ = [
     'CalibrationError',
     'forward_kinematics_poe',
     'joint_angles',
+    'joint_angles_and_positions',
     'joint_positions',
     'segment_orientations_from_angles',
 ]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
-
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
@@ -29,23 +27,3 @@ def normalized_or_nan(q: npt.ArrayLike, name: str) -> FloatArray:
     norm = np.where(norm >= _MIN_NORM, norm, np.nan)
     out: FloatArray = arr / norm[..., None]
     return out
-
-
-def segment_arrays(
-    segment_orientations: Mapping[str, npt.ArrayLike], segments: Iterable[str]
-) -> list[FloatArray]:
-    """The named segments' unit quaternions, all of one shape; clear errors otherwise."""
-    names = list(segments)
-    missing = [s for s in names if s not in segment_orientations]
-    if missing:
-        raise ValueError(
-            f'segment orientations missing for {missing} (got {sorted(segment_orientations)})'
-        )
-    arrays = [normalized_or_nan(segment_orientations[s], f'segment {s!r}') for s in names]
-    shapes = {a.shape for a in arrays}
-    if len(shapes) != 1:
-        detail = ', '.join(f'{s}: {a.shape}' for s, a in zip(names, arrays, strict=True))
-        raise ValueError(
-            f'segment orientations must have equal shapes (time-aligned), got {detail}'
-        )
-    return arrays

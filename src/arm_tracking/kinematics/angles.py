@@ -19,14 +19,13 @@ into θ₁, so angles → orientation still reproduces the input rotation. The s
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from arm_tracking.geometry import quaternion as quat
-from arm_tracking.kinematics._inputs import segment_arrays
+from arm_tracking.kinematics import _soa
 from arm_tracking.kinematics.model import JOINT_NAMES, SEGMENTS, ArmModel
 
 FloatArray = NDArray[np.float64]
@@ -34,42 +33,80 @@ FloatArray = NDArray[np.float64]
 GIMBAL_COS = 1e-8
 
 
-def _conj_mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a⁻¹ ⊗ b for unit quaternions: the rotation of frame b relative to frame a."""
-    return quat.multiply(quat.conjugate(a), b)
-
-
 def three_axis_angles(
-    q: FloatArray, axes: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """θ₁, θ₂, θ₃ with exp(â₁θ₁) exp(â₂θ₂) exp(â₃θ₃) = R(q) for mutually orthogonal unit axes.
+    q: _soa.Quat, axes: Sequence[npt.ArrayLike], need: tuple[bool, bool, bool] = (True,) * 3
+) -> tuple[FloatArray | None, FloatArray | None, FloatArray | None]:
+    """θ₁, θ₂, θ₃ with exp(â₁θ₁) exp(â₂θ₂) exp(â₃θ₃) = R(q) for three orthogonal signed
+    coordinate axes (the model's joint axes); angles not in ``need`` are returned as None.
 
     With P = [a₁ a₂ a₃] and d = det P, Q = dP is a rotation and Qᵀ R Q = Rx(dθ₁) Ry(dθ₂) Rz(dθ₃);
-    the quaternion of Qᵀ R Q has vector part Qᵀ u, so one x-y-z decomposition serves every axis
-    set (right and left arm alike). Gimbal handling: module docstring.
+    the quaternion of Qᵀ R Q has vector part Qᵀ u (u the vector part of q), so one x-y-z
+    decomposition serves every axis set, right and left arm alike. Gimbal rule: module docstring.
     """
-    d = float(np.linalg.det(axes.T))
-    u = q[..., :3]
-    x = d * (u @ axes[0])
-    y = d * (u @ axes[1])
-    z = d * (u @ axes[2])
-    w = q[..., 3]
+    basis = [_soa.basis_axis(a) for a in axes]
+    d = float(np.linalg.det(np.array([np.eye(3)[k] * s for k, s in basis]).T))
+    x, y, z = ((d * s) * q[k] for k, s in basis)
+    w = q[3]
     sin_b = 2.0 * (x * z + y * w)
     minus_r12 = 2.0 * (x * w - y * z)
     r22 = 1.0 - 2.0 * (x * x + y * y)
-    cos_b = np.hypot(minus_r12, r22)
-    alpha = np.arctan2(minus_r12, r22)
-    beta = np.arctan2(sin_b, cos_b)
-    gamma = np.arctan2(2.0 * (z * w - x * y), 1.0 - 2.0 * (y * y + z * z))
+    cos_b = np.sqrt(minus_r12 * minus_r12 + r22 * r22)
+    alpha = d * np.arctan2(minus_r12, r22) if need[0] else None
+    beta = d * np.arctan2(sin_b, cos_b) if need[1] else None
+    gamma = d * np.arctan2(2.0 * (z * w - x * y), 1.0 - 2.0 * (y * y + z * z)) if need[2] else None
     gimbal = cos_b < GIMBAL_COS
     if np.any(gimbal):
         # At β = ±π/2, R = Rx(α ± γ) Ry(±π/2): keep γ = 0 and α = atan2(±R10, R11).
-        s = np.sign(sin_b)
-        r10 = 2.0 * (x * y + z * w)
-        r11 = 1.0 - 2.0 * (x * x + z * z)
-        alpha = np.where(gimbal, np.arctan2(s * r10, r11), alpha)
-        gamma = np.where(gimbal, 0.0, gamma)
-    return d * alpha, d * beta, d * gamma
+        s = np.sign(sin_b[gimbal])
+        xg, yg, zg, wg = x[gimbal], y[gimbal], z[gimbal], w[gimbal]
+        if alpha is not None:
+            alpha[gimbal] = d * np.arctan2(
+                s * 2.0 * (xg * yg + zg * wg), 1.0 - 2.0 * (xg * xg + zg * zg)
+            )
+        if gamma is not None:
+            gamma[gimbal] = 0.0
+    return alpha, beta, gamma
+
+
+def _angles_soa(model: ArmModel, seg: Sequence[_soa.Quat]) -> FloatArray:
+    """(7, M) joint angles from segment orientation components (upper arm, forearm, hand)."""
+    q_upper, q_fore, q_hand = seg
+    axes = model.joint_axes
+    dropped = model.dropped_axes
+    out = np.empty((len(JOINT_NAMES), q_upper[0].shape[0]))
+    shoulder = three_axis_angles(q_upper, list(axes[0:3]))
+    elbow = three_axis_angles(
+        _soa.conj_mul(q_upper, q_fore), [axes[3], dropped[0], axes[4]], (True, False, True)
+    )
+    wrist = three_axis_angles(
+        _soa.conj_mul(q_fore, q_hand), [axes[5], axes[6], dropped[1]], (True, True, False)
+    )
+    for row, value in enumerate((*shoulder, elbow[0], elbow[2], wrist[0], wrist[1])):
+        assert value is not None
+        out[row] = value
+    return out
+
+
+def segment_components(
+    segment_orientations: Mapping[str, npt.ArrayLike],
+) -> tuple[list[_soa.Quat], tuple[int, ...]]:
+    """Unit quaternion components of the three arm segments, all of one shape."""
+    missing = [s for s in SEGMENTS if s not in segment_orientations]
+    if missing:
+        raise ValueError(
+            f'segment orientations missing for {missing} (got {sorted(segment_orientations)})'
+        )
+    comps, leads = [], []
+    for s in SEGMENTS:
+        q, lead = _soa.from_array(segment_orientations[s], f'segment {s!r}')
+        comps.append(q)
+        leads.append(lead)
+    if len(set(leads)) != 1:
+        detail = ', '.join(f'{s}: {(*lead, 4)}' for s, lead in zip(SEGMENTS, leads, strict=True))
+        raise ValueError(
+            f'segment orientations must have equal shapes (time-aligned), got {detail}'
+        )
+    return comps, leads[0]
 
 
 def joint_angles(model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLike]) -> FloatArray:
@@ -78,16 +115,28 @@ def joint_angles(model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLi
     ``segment_orientations`` maps 'upper_arm', 'forearm', 'hand' to (N, 4) x, y, z, w (a single
     (4,) sample gives (7,)). Samples with a zero or non-finite quaternion give NaN angles.
     """
-    q_upper, q_fore, q_hand = segment_arrays(segment_orientations, SEGMENTS)
-    axes = model.joint_axes
-    dropped = model.dropped_axes
-    out = np.empty((*q_upper.shape[:-1], len(JOINT_NAMES)))
-    out[..., 0], out[..., 1], out[..., 2] = three_axis_angles(q_upper, axes[0:3])
-    elbow = np.stack([axes[3], dropped[0], axes[4]])
-    out[..., 3], _, out[..., 4] = three_axis_angles(_conj_mul(q_upper, q_fore), elbow)
-    wrist = np.stack([axes[5], axes[6], dropped[1]])
-    out[..., 5], out[..., 6], _ = three_axis_angles(_conj_mul(q_fore, q_hand), wrist)
+    comps, lead = segment_components(segment_orientations)
+    out: FloatArray = _angles_soa(model, comps).T.reshape(*lead, len(JOINT_NAMES))
     return out
+
+
+def _orientations_soa(model: ArmModel, theta: FloatArray) -> list[_soa.Quat]:
+    """Segment orientation components from (7, M) joint angles."""
+    basis = [_soa.basis_axis(a) for a in model.joint_axes]
+    half = 0.5 * theta
+    sin_half = np.sin(half)
+    cos_half = np.cos(half)
+
+    def rot(q: _soa.Quat | None, j: int) -> _soa.Quat:
+        k, s = basis[j]
+        if q is None:
+            return _soa.axis_rotation(k, s * sin_half[j], cos_half[j])
+        return _soa.mul_axis(q, k, s * sin_half[j], cos_half[j])
+
+    upper = rot(rot(rot(None, 0), 1), 2)
+    fore = rot(rot(upper, 3), 4)
+    hand = rot(rot(fore, 5), 6)
+    return [upper, fore, hand]
 
 
 def segment_orientations_from_angles(
@@ -105,9 +154,7 @@ def segment_orientations_from_angles(
             f'joint angles: expected shape (N, {len(JOINT_NAMES)}) in JOINT_NAMES '
             f'order, got {theta.shape}'
         )
-    axes = model.joint_axes
-    q = [quat.from_axis_angle(axes[j], theta[..., j]) for j in range(len(JOINT_NAMES))]
-    upper = quat.multiply(quat.multiply(q[0], q[1]), q[2])
-    fore = quat.multiply(upper, quat.multiply(q[3], q[4]))
-    hand = quat.multiply(fore, quat.multiply(q[5], q[6]))
-    return {'upper_arm': upper, 'forearm': fore, 'hand': hand}
+    lead = theta.shape[:-1]
+    rows = np.ascontiguousarray(theta.reshape(-1, len(JOINT_NAMES)).T)
+    segs = _orientations_soa(model, rows)
+    return {s: _soa.to_array(q, lead) for s, q in zip(SEGMENTS, segs, strict=True)}

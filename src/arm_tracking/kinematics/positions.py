@@ -10,30 +10,51 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
 from arm_tracking.geometry.twist import exp_twist
-from arm_tracking.kinematics._inputs import segment_arrays
-from arm_tracking.kinematics.angles import joint_angles, segment_orientations_from_angles
-from arm_tracking.kinematics.model import JOINT_NAMES, POSITION_KEYS, SEGMENTS, ArmModel
+from arm_tracking.kinematics import _soa
+from arm_tracking.kinematics.angles import _angles_soa, _orientations_soa, segment_components
+from arm_tracking.kinematics.model import JOINT_NAMES, POSITION_KEYS, ArmModel
 
 FloatArray = NDArray[np.float64]
 
 MODES: tuple[str, ...] = ('direct', 'constrained')
 
 
-def _down_vector(q: FloatArray, length_m: float) -> FloatArray:
-    """R(q) (0, 0, −L): minus L times the third column of the rotation matrix."""
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty((*q.shape[:-1], 3))
-    out[..., 0] = -2.0 * length_m * (x * z + y * w)
-    out[..., 1] = -2.0 * length_m * (y * z - x * w)
-    out[..., 2] = -length_m * (1.0 - 2.0 * (x * x + y * y))
-    return out
+def _check_mode(mode: str) -> None:
+    if mode not in MODES:
+        raise ValueError(
+            f"joint_positions: mode {mode!r} is invalid, expected 'direct' or 'constrained'"
+        )
+
+
+def _chain(
+    model: ArmModel, seg: Sequence[_soa.Quat], lead: tuple[int, ...]
+) -> dict[str, FloatArray]:
+    lu, lf, lh = model.segment_lengths_m
+    elbow = _soa.down_vector(seg[0], lu)
+    wrist = elbow + _soa.down_vector(seg[1], lf)
+    tip = wrist + _soa.down_vector(seg[2], lh)
+    points = (np.zeros_like(elbow), elbow, wrist, tip)
+    return {k: _soa.vectors_to_array(p, lead) for k, p in zip(POSITION_KEYS, points, strict=True)}
+
+
+def joint_angles_and_positions(
+    model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLike], mode: str = 'direct'
+) -> tuple[FloatArray, dict[str, FloatArray]]:
+    """:func:`joint_angles` and :func:`joint_positions` in one pass (the angles once)."""
+    _check_mode(mode)
+    seg, lead = segment_components(segment_orientations)
+    angles = _angles_soa(model, seg)
+    if mode == 'constrained':
+        seg = _orientations_soa(model, angles)
+    positions = _chain(model, seg, lead)
+    return angles.T.reshape(*lead, len(JOINT_NAMES)), positions
 
 
 def joint_positions(
@@ -47,22 +68,11 @@ def joint_positions(
     arm_base. ``mode`` is 'direct' or 'constrained' (module docstring). Samples with a zero or
     non-finite quaternion give NaN positions.
     """
-    if mode not in MODES:
-        raise ValueError(
-            f"joint_positions: mode {mode!r} is invalid, expected 'direct' or 'constrained'"
-        )
+    _check_mode(mode)
+    seg, lead = segment_components(segment_orientations)
     if mode == 'constrained':
-        orientations = segment_orientations_from_angles(
-            model, joint_angles(model, segment_orientations)
-        )
-        q_upper, q_fore, q_hand = (orientations[s] for s in SEGMENTS)
-    else:
-        q_upper, q_fore, q_hand = segment_arrays(segment_orientations, SEGMENTS)
-    lu, lf, lh = model.segment_lengths_m
-    elbow = _down_vector(q_upper, lu)
-    wrist = elbow + _down_vector(q_fore, lf)
-    tip = wrist + _down_vector(q_hand, lh)
-    return {'shoulder': np.zeros_like(elbow), 'elbow': elbow, 'wrist': wrist, 'hand_tip': tip}
+        seg = _orientations_soa(model, _angles_soa(model, seg))
+    return _chain(model, seg, lead)
 
 
 def forward_kinematics_poe(model: ArmModel, angles: npt.ArrayLike) -> dict[str, FloatArray]:
@@ -81,12 +91,12 @@ def forward_kinematics_poe(model: ArmModel, angles: npt.ArrayLike) -> dict[str, 
     g0 = model.home_transforms()
     g = np.broadcast_to(np.eye(4), (*theta.shape[:-1], 4, 4)).copy()
     frames: dict[str, FloatArray] = {}
-    # Joints proximal to each frame: shoulder frame moves with the 3 shoulder joints, etc.
+    # Joints proximal to each frame: the shoulder frame moves with the 3 shoulder joints, etc.
     last_joint = {'shoulder': 3, 'elbow': 3, 'wrist': 5, 'hand_tip': 7}
     done = 0
-    for key in POSITION_KEYS:
+    for index, key in enumerate(POSITION_KEYS):
         for j in range(done, last_joint[key]):
             g = g @ exp_twist(twists[j], theta[..., j])
         done = last_joint[key]
-        frames[key] = g @ g0[POSITION_KEYS.index(key)]
+        frames[key] = g @ g0[index]
     return frames
