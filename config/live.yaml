@@ -49,4 +49,22 @@
 
 # --- evaluator ---
 /**/evaluator:
-  ros__parameters: {}
+  ros__parameters:
+    joints: [shoulder, elbow, wrist]
+    estimate_topic_pattern: /arm/{joint}/pose
+    reference_topic_pattern: /optitrack/rigid_bodies/{joint}/pose   # or another rigid body
+    spatial_method: umeyama        # three-point | umeyama | umeyama-se3
+    temporal_method: none          # none (shared ROS clock) | xcorr | paper
+    max_offset_s: 0.5
+    warmup_s: 5.0                  # data on both sides before the first estimate
+    window_s: 60.0                 # refit on the newest 60 s (0 = everything buffered)
+    refit_period_s: 1.0
+    publish_period_s: 0.05
+    gap_limit_s: 0.1               # never interpolate across longer gaps
+    max_buffer_s: 3600.0           # data kept for ~/save
+    output_dir: evaluation_results # written by ~/save and on shutdown
+    save_on_shutdown: true
+    plots: true
+    frame_id: optitrack
+    child_frame_id: arm_base
+    diagnostics_period_s: 1.0
