@@ -106,7 +106,7 @@ def frames(v: Version) -> st.SearchStrategy[FrameOfData]:
         i32,
         _small(
             st.builds(
-                lambda i, p, q, e, params: AssetRigidBody(i, p, q, e, params),
+                AssetRigidBody,
                 i32,
                 vec3,
                 quat,
