@@ -27,14 +27,14 @@ def source(t_s: float) -> list[RigidBodyState]:
     markers = p + np.array([[0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.05]])
     return [
         RigidBodyState(1, 'upper_arm', p, q, markers_m=markers),
-        RigidBodyState(2, 'forearm', p + [0.0, -0.3, 0.0], q, tracking_valid=t_s < 1.0),
+        RigidBodyState(2, 'forearm', p + np.array([0.0, -0.3, 0.0]), q, tracking_valid=t_s < 1.0),
     ]
 
 
 class Run:
-    def __init__(self, motive: SimulatedMotive, client: NatNetClient) -> None:
+    def __init__(self, motive: SimulatedMotive, config: ClientConfig) -> None:
         self.motive = motive
-        self.client = client
+        self.client = NatNetClient(config, self.on_frame)
         self.frames: list[ReceivedFrame] = []
         self._lock = threading.Lock()
 
@@ -66,10 +66,8 @@ def run(request) -> Iterator[Run]:
         data_port=motive.data_port,
         multicast=multicast,
     )
-    holder: list[Run] = []
-    client = NatNetClient(config, lambda r: holder[0].on_frame(r))
-    r = Run(motive, client)
-    holder.append(r)
+    r = Run(motive, config)
+    client = r.client
     stop = threading.Event()
     motive.start()
     client.open()

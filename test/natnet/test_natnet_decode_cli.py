@@ -26,7 +26,7 @@ def _ipv4_packets(
 ) -> list[bytes]:
     """Ethernet frames carrying one UDP datagram, fragmented when ``mtu`` is set."""
     udp = struct.pack('>HHHH', sport, dport, 8 + len(payload), 0) + payload
-    chunk = len(udp) if not mtu else mtu
+    chunk = mtu or len(udp)
     frames = []
     for off in range(0, len(udp), chunk):
         part = udp[off : off + chunk]
