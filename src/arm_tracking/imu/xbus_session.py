@@ -96,8 +96,11 @@ class XbusSession:
                     return messages
         return []
 
-    def _await(self, expect: int, step: str, timeout_s: float) -> bytes | None:
-        """Payload of the first ``expect`` message; WakeUp answered on the way; Error raises."""
+    def _await(
+        self, expect: int, step: str, timeout_s: float, raise_errors: bool = True
+    ) -> bytes | None:
+        """Payload of the first ``expect`` message; WakeUp answered on the way; Error raises
+        (unless ``raise_errors`` is off: a measuring device may report overflow meanwhile)."""
         deadline = self.clock() + timeout_s
         while True:
             remaining = deadline - self.clock()
@@ -110,7 +113,7 @@ class XbusSession:
                     return message.payload
                 if message.mid == Mid.WAKE_UP:
                     self.port.write(cmd(Mid.WAKE_UP_ACK))
-                elif message.mid == Mid.ERROR and message.payload:
+                elif message.mid == Mid.ERROR and message.payload and raise_errors:
                     self._backlog = batch[i + 1 :] + self._backlog
                     raise XbusDeviceError(step, message.payload[0])
 
@@ -129,7 +132,8 @@ class XbusSession:
         """GoToConfig until acknowledged (a re-plugged device ignores the first ones)."""
         for attempt in range(1, self.config_attempts + 1):
             self.port.write(cmd(Mid.GO_TO_CONFIG))
-            if self._await(Mid.GO_TO_CONFIG_ACK, 'GoToConfig', self.reply_timeout_s) is not None:
+            ack = self._await(Mid.GO_TO_CONFIG_ACK, 'GoToConfig', self.reply_timeout_s, False)
+            if ack is not None:
                 if attempt > 1:
                     self.log(f'GoToConfig acknowledged after {attempt} attempts')
                 self._backlog.clear()  # stale measurement data from before config mode
@@ -167,7 +171,7 @@ class XbusSession:
         self.request(cmd(Mid.RESET), Mid.RESET_ACK, 'Reset')
         self.port.baudrate = baud
         self.reader.reset_sequence()
-        if self._await(Mid.WAKE_UP, 'WakeUp', self.wakeup_timeout_s) is not None:
+        if self._await(Mid.WAKE_UP, 'WakeUp', self.wakeup_timeout_s, False) is not None:
             self.port.write(cmd(Mid.WAKE_UP_ACK))
         self.go_to_config()
 
