@@ -21,6 +21,12 @@ from arm_tracking.bagio.series import IMU, POSE_STAMPED, ImuSeries, PoseSeries, 
 STORAGES = ('sqlite3', 'mcap')
 SUPPORTED_TYPES = (POSE_STAMPED, IMU)
 _BODY_F64 = {POSE_STAMPED: cdr.POSE_BODY_F64, IMU: cdr.IMU_BODY_F64}
+# Body columns kept after decoding: the pose; Imu orientation, angular velocity, acceleration
+# (covariances dropped early, so a long bag does not hold 27 unused values per message).
+_KEEP = {
+    POSE_STAMPED: np.arange(7),
+    IMU: np.r_[0:4, 13:16, 25:28],
+}
 CHUNK_MESSAGES = 32768
 
 Progress = Callable[[int, int], None]
@@ -43,6 +49,9 @@ def list_topics(path: Path) -> dict[str, str]:
     """Every topic in the bag and its message type (e.g. ``geometry_msgs/msg/PoseStamped``)."""
     from rosbags.rosbag2 import Reader
 
+    plain = _plain_sqlite_bag(Path(path))
+    if plain is not None:
+        return {t: ty for t, (ty, _) in plain[1].items()}
     with _open_reader(Path(path), Reader) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
 
@@ -76,21 +85,103 @@ def read_bag(
     from rosbags.rosbag2 import Reader
 
     path = Path(path)
-    with _open_reader(path, Reader) as reader:
-        available = {c.topic: c.msgtype for c in reader.connections}
+    plain = _plain_sqlite_bag(path)
+    if plain is not None:  # fast path: metadata.yaml for the topics, the .db3 files directly
+        db_files, info = plain
+        available = {t: ty for t, (ty, _) in info.items()}
         wanted = _select_topics(path, available, topics)
-        connections = [c for c in reader.connections if c.topic in wanted]
-        total = sum(c.msgcount for c in connections)
         decoders = {t: _TopicDecoder(t, available[t]) for t in wanted}
-        done = 0
-        for connection, _, raw in reader.messages(connections=connections):
-            decoders[connection.topic].add(raw)
-            done += 1
-            if progress is not None and done % CHUNK_MESSAGES == 0:
-                progress(done, total)
-        if progress is not None:
-            progress(done, total)
-        return {t: d.finish() for t, d in decoders.items()}
+        total = sum(info[t][1] for t in wanted)
+        done = _read_sqlite(db_files, decoders, total, progress)
+    else:
+        with _open_reader(path, Reader) as reader:
+            available = {c.topic: c.msgtype for c in reader.connections}
+            wanted = _select_topics(path, available, topics)
+            connections = [c for c in reader.connections if c.topic in wanted]
+            total = sum(c.msgcount for c in connections)
+            decoders = {t: _TopicDecoder(t, available[t]) for t in wanted}
+            done = 0
+            for connection, _, raw in reader.messages(connections=connections):
+                decoders[connection.topic].add(raw)
+                done += 1
+                if progress is not None and done % CHUNK_MESSAGES == 0:
+                    progress(done, total)
+    if progress is not None:
+        progress(done, total)
+    return {t: d.finish() for t, d in decoders.items()}
+
+
+def _plain_sqlite_bag(path: Path) -> tuple[list[Path], dict[str, tuple[str, int]]] | None:
+    """(.db3 files, topic -> (type, message count)) of an uncompressed sqlite3 bag whose
+    metadata.yaml is complete, else None (then rosbags reads it)."""
+    import yaml
+
+    try:
+        loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml when available
+        text = (path / 'metadata.yaml').read_text()
+        info = yaml.load(text, Loader=loader)['rosbag2_bagfile_information']
+        if info.get('storage_identifier') != 'sqlite3':
+            return None
+        if str(info.get('compression_mode') or 'none').lower() not in ('', 'none'):
+            return None
+        files = [path / Path(f).name for f in info['relative_file_paths']]
+        topics = {
+            str(t['topic_metadata']['name']): (
+                str(t['topic_metadata']['type']),
+                int(t['message_count']),
+            )
+            for t in info['topics_with_message_count']
+        }
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return None
+    if not files or not all(f.is_file() for f in files):
+        return None
+    return files, topics
+
+
+def _read_sqlite(
+    db_files: list[Path],
+    decoders: Mapping[str, _TopicDecoder],
+    total: int,
+    progress: Progress | None,
+) -> int:
+    """Raw payloads straight from the ``messages`` table in storage order, routed per topic in
+    chunks with C-level list operations (no Python code per message)."""
+    import sqlite3
+    from itertools import compress
+
+    done = 0
+    for db in db_files:
+        con = sqlite3.connect(f'file:{db}?mode=ro', uri=True)
+        try:
+            ids = {
+                int(i): name
+                for i, name in con.execute('SELECT id, name FROM topics')
+                if name in decoders
+            }
+            if not ids:
+                continue
+            marks = ','.join('?' * len(ids))
+            cursor = con.execute(
+                f'SELECT topic_id, data FROM messages WHERE topic_id IN ({marks})', tuple(ids)
+            )
+            while rows := cursor.fetchmany(CHUNK_MESSAGES):
+                topic_ids, payloads = zip(*rows, strict=True)
+                tid = np.fromiter(topic_ids, dtype=np.int64, count=len(rows))
+                for i, name in ids.items():
+                    mask = tid == i
+                    if mask.all():
+                        decoders[name].add_many(list(payloads))
+                    elif mask.any():
+                        decoders[name].add_many(list(compress(payloads, mask.tolist())))
+                done += len(rows)
+                if progress is not None:
+                    progress(done, total)
+        except sqlite3.Error as exc:
+            raise BagError(f'{db}: cannot read messages ({exc})') from exc
+        finally:
+            con.close()
+    return done
 
 
 def _select_topics(
@@ -118,6 +209,7 @@ class _TopicDecoder:
         self.topic = topic
         self.msgtype = msgtype
         self.body_f64 = _BODY_F64[msgtype]
+        self.keep = _KEEP[msgtype]
         self._pending: list[bytes] = []
         self._stamps: list[NDArray[np.int64]] = []
         self._bodies: list[NDArray[np.float64]] = []
@@ -129,18 +221,23 @@ class _TopicDecoder:
         if len(self._pending) >= CHUNK_MESSAGES:
             self._flush()
 
+    def add_many(self, raws: list[bytes]) -> None:
+        self._pending.extend(raws)
+        if len(self._pending) >= CHUNK_MESSAGES:
+            self._flush()
+
     def _flush(self) -> None:
         pending, self._pending = self._pending, []
         if not pending:
             return
         sizes = np.fromiter(map(len, pending), dtype=np.int64, count=len(pending))
         stamps = np.empty(len(pending), dtype=np.int64)
-        body = np.empty((len(pending), self.body_f64), dtype=np.float64)
+        body = np.empty((len(pending), self.keep.shape[0]), dtype=np.float64)
         for size in np.unique(sizes):
             index = np.flatnonzero(sizes == size)
             group = [pending[i] for i in index] if index.shape[0] < len(pending) else pending
             block = self._decode_group(group, int(size))
-            stamps[index], body[index] = block.stamp_ns, block.body
+            stamps[index], body[index] = block.stamp_ns, block.body[:, self.keep]
             if not self.frame_id and block.frame_id:
                 self.frame_id = block.frame_id
         self._stamps.append(stamps)
@@ -158,11 +255,11 @@ class _TopicDecoder:
     def finish(self) -> Series:
         self._flush()
         stamps = np.concatenate(self._stamps) if self._stamps else np.zeros(0, np.int64)
-        body = np.concatenate(self._bodies) if self._bodies else np.zeros((0, self.body_f64))
+        body = np.concatenate(self._bodies) if self._bodies else np.zeros((0, self.keep.shape[0]))
         self._stamps, self._bodies = [], []
         if self.msgtype == POSE_STAMPED:
             return PoseSeries(stamps, self.frame_id, body[:, 0:3], body[:, 3:7])
-        return ImuSeries(stamps, self.frame_id, body[:, 0:4], body[:, 13:16], body[:, 25:28])
+        return ImuSeries(stamps, self.frame_id, body[:, 0:4], body[:, 4:7], body[:, 7:10])
 
 
 def _deserialise(group: list[bytes], msgtype: str, body_f64: int) -> cdr.DecodedBlock:

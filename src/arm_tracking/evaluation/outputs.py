@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from arm_tracking.evaluation.pipeline import EvaluationResult
 
 FloatArray = NDArray[np.float64]
-PLOT_MAX_POINTS = 20000
+PLOT_MAX_POINTS = 4000  # per line: a figure shows no more, and Agg time grows with points
 
 
 def write_results(result: EvaluationResult, out_dir: Path, plots: bool = True) -> Path:
@@ -38,6 +38,7 @@ def write_results(result: EvaluationResult, out_dir: Path, plots: bool = True) -
 
 
 def write_errors_csv(result: EvaluationResult, path: Path) -> None:
+    """Scored samples of every joint, sorted by time then joint order."""
     names = list(result.joints)
     blocks = []
     for k, r in enumerate(result.joints.values()):
@@ -46,38 +47,39 @@ def write_errors_csv(result: EvaluationResult, path: Path) -> None:
         blocks.append(np.column_stack([t, np.full(t.shape[0], k), e, np.linalg.norm(e, axis=1)]))
     table = np.vstack(blocks) if blocks else np.zeros((0, 6))
     table = table[np.lexsort((table[:, 1], table[:, 0]))]
+    row_formats = [f'%.6f,{name},%.9f,%.9f,%.9f,%.9f' for name in names]
     with path.open('w') as f:
         f.write('t,joint,ex,ey,ez,e_norm\n')
-        _write_rows(f, table, names)
+        _write_formatted(
+            f,
+            table,
+            lambda part: [row_formats[int(k)] for k in part[:, 1]],
+            np.array([0, 2, 3, 4, 5]),
+        )
 
 
-def _write_rows(f: Any, table: FloatArray, names: list[str]) -> None:
-    """Formats in vectorised chunks: one string per row through numpy, not per-value Python."""
-    chunk = 100_000
+def _write_formatted(
+    f: Any, table: FloatArray, row_formats: Any, columns: NDArray[np.intp]
+) -> None:
+    """Rows through one ``%`` format call per chunk (C speed, no Python code per value)."""
+    chunk = 50_000
     for start in range(0, table.shape[0], chunk):
         part = table[start : start + chunk]
-        t = np.char.mod('%.6f', part[:, 0])
-        joint = np.asarray(names, dtype=object)[part[:, 1].astype(np.intp)].astype(str)
-        cols = [np.char.mod('%.9f', part[:, c]) for c in range(2, 6)]
-        rows = t
-        for col in (joint, *cols):
-            rows = np.char.add(np.char.add(rows, ','), col)
-        f.write('\n'.join(rows.tolist()))
-        f.write('\n')
+        template = '\n'.join(row_formats(part)) + '\n'
+        f.write(template % tuple(part[:, columns].ravel().tolist()))
 
 
 def write_tum(result: EvaluationResult, tum_dir: Path) -> None:
     tum_dir.mkdir(parents=True, exist_ok=True)
+    row = '%.6f %.9f %.9f %.9f 0 0 0 1'
     for joint, r in result.joints.items():
         for name, positions in (
             ('optitrack', r.reference_m),
             ('imu_arm_base', r.estimate_arm_base_m),
         ):
-            n = r.t_s.shape[0]
-            table = np.column_stack([r.t_s, positions, np.zeros((n, 3)), np.ones(n)])
-            np.savetxt(
-                tum_dir / f'{joint}_{name}.tum', table, fmt=['%.6f'] + ['%.9f'] * 3 + ['%g'] * 4
-            )
+            table = np.column_stack([r.t_s, positions])
+            with (tum_dir / f'{joint}_{name}.tum').open('w') as f:
+                _write_formatted(f, table, lambda part: [row] * part.shape[0], np.arange(4))
 
 
 def _decimate(n: int) -> slice:
@@ -95,6 +97,7 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     t0 = min((float(r.t_s[0]) for r in result.joints.values() if r.t_s.shape[0]), default=0.0)
     for joint, r in result.joints.items():
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 6.5))
+        fig.subplots_adjust(left=0.09, right=0.98, top=0.93, bottom=0.08, hspace=0.12)
         s = _decimate(r.t_s.shape[0])
         e = r.error_m[s] * 1000.0
         t = r.t_s[s] - t0
@@ -114,20 +117,20 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
             ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel('time since start [s]')
         m = result.metrics['joints'][joint]['rmse']
-        axes[0].set_title(
+        fig.suptitle(
             f'{joint}: error estimate - OptiTrack (OptiTrack frame); RMSE x/y/z '
-            f'{m["x"] * 1e3:.1f}/{m["y"] * 1e3:.1f}/{m["z"] * 1e3:.1f} mm'
+            f'{m["x"] * 1e3:.1f}/{m["y"] * 1e3:.1f}/{m["z"] * 1e3:.1f} mm',
+            fontsize=10,
         )
-        fig.tight_layout()
         name = f'error_{joint}.png'
-        fig.savefig(out_dir / name, dpi=100)
+        fig.savefig(out_dir / name, dpi=80)
         plt.close(fig)
         names.append(name)
 
     fig = plt.figure(figsize=(8, 7))
     ax = fig.add_subplot(projection='3d')
     for k, (joint, r) in enumerate(result.joints.items()):
-        s = _decimate(r.t_s.shape[0])
+        s = _decimate(r.t_s.shape[0] * 2)
         ax.plot(*r.reference_m[s].T, lw=0.8, color=f'C{k}', label=f'{joint} OptiTrack')
         ax.plot(
             *r.estimate_m[s].T,
@@ -142,8 +145,7 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     ax.set_zlabel('z [m]')
     ax.set_title('joint trajectories in the OptiTrack frame')
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out_dir / 'trajectories_3d.png', dpi=100)
+    fig.savefig(out_dir / 'trajectories_3d.png', dpi=80)
     plt.close(fig)
     names.append('trajectories_3d.png')
     return names

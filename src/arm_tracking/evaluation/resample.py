@@ -58,22 +58,38 @@ def interpolate_orientations(
 ) -> tuple[FloatArray, BoolArray]:
     """Slerp of (N, 4) x, y, z, w quaternions at the query times and the validity mask.
 
-    Invalid rows are NaN. The sign of each sample is made continuous first so slerp takes the
-    short way between neighbours.
+    Invalid rows are NaN. Each pair of neighbours is interpolated the short way (the sign of
+    the right one flipped when their dot product is negative); nearly equal neighbours fall back
+    to normalised linear interpolation, which is what slerp tends to there.
     """
-    from scipy.spatial.transform import Rotation, Slerp
-
-    _, _, valid = bracket(sample_t_s, query_t_s, gap_limit_s)
+    left, fraction, valid = bracket(sample_t_s, query_t_s, gap_limit_s)
     out = np.full((query_t_s.shape[0], 4), np.nan)
     if not np.any(valid):
         return out, valid
     if sample_t_s.shape[0] < 2:
         out[valid] = quaternions_xyzw[0]
         return out, valid
-    slerp = Slerp(sample_t_s, Rotation.from_quat(quaternions_xyzw))
-    q = slerp(np.clip(query_t_s[valid], sample_t_s[0], sample_t_s[-1])).as_quat()
-    out[valid] = q
+    out[valid] = slerp(
+        quaternions_xyzw[left[valid]], quaternions_xyzw[left[valid] + 1], fraction[valid]
+    )
     return out, valid
+
+
+def slerp(q0: FloatArray, q1: FloatArray, fraction: FloatArray) -> FloatArray:
+    """Row-wise spherical linear interpolation between unit quaternions (N, 4) at (N,)."""
+    q0 = q0 / np.linalg.norm(q0, axis=1, keepdims=True)
+    q1 = q1 / np.linalg.norm(q1, axis=1, keepdims=True)
+    dot = np.sum(q0 * q1, axis=1)
+    q1 = np.where((dot < 0)[:, None], -q1, q1)
+    dot = np.abs(dot)
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-6
+    safe = np.where(near, 1.0, sin_theta)
+    w0 = np.where(near, 1.0 - fraction, np.sin((1.0 - fraction) * theta) / safe)
+    w1 = np.where(near, fraction, np.sin(fraction * theta) / safe)
+    q = w0[:, None] * q0 + w1[:, None] * q1
+    return np.asarray(q / np.linalg.norm(q, axis=1, keepdims=True), dtype=np.float64)
 
 
 def clean_series(

@@ -39,6 +39,7 @@ FloatArray = NDArray[np.float64]
 
 TEMPORAL_METHODS = ('none', 'paper', 'xcorr')
 MIN_SKEW_WINDOW_S = 5.0
+REFINE_MAX_POINTS = 30_000  # per joint, for the continuous offset refinement
 PAPER_WEIGHTS = {'shoulder': 0.6, 'elbow': 0.3, 'wrist': 0.1}
 
 
@@ -169,6 +170,9 @@ def xcorr(
             go = _grid(optitrack[j].start_s + h, optitrack[j].end_s - h, step)
             if window is not None:
                 go = go[(go >= window[0]) & (go < window[1])]
+            # A strided subset keeps the cost bounded on long recordings; the grid stays dense
+            # enough (every n-th step, not a coarser filter) for the sub-sample refinement.
+            go = go[:: max(1, go.shape[0] // REFINE_MAX_POINTS)]
             so = speed(optitrack[j], go, h, gap)
             samples.append((j, go, so))
 

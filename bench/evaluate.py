@@ -1,0 +1,148 @@
+"""Offline evaluation speed and memory (issue 6).
+
+Writes a simulated session as rosbag2 (three IMUs at 400 Hz raw ``/<segment>/imu/data``, three
+OptiTrack rigid bodies at 240 Hz; ``arm-tracking simulate``), then measures in one run:
+
+  (a) rosbags: read every message raw, no deserialisation          (the floor)
+  (b) rosbags: read and deserialise every message                   (one object per message)
+  (c) ``arm-tracking evaluate BAG`` end to end, as a subprocess      (kinematics, alignment,
+      metrics, errors.csv, plots, report: everything a user waits for)
+
+and prints (c)/(a) (goal <= 2.0) and (b)/(c) (goal >= 3). With ``--hours H`` (default 1) it
+also writes an H-hour session and reports the peak resident memory of ``arm-tracking evaluate``
+on it (goal <= 1 GB), measured with resource.getrusage in a wrapper process whose only child is
+the evaluation.
+
+    .venv/bin/python bench/evaluate.py [--minutes 10] [--hours 1] [--repeat 3] [--storage sqlite3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, '-m', 'arm_tracking.cli']
+
+
+def simulate(bag: Path, duration_s: float, storage: str) -> None:
+    t = time.perf_counter()
+    subprocess.run(
+        [*CLI, 'simulate', '--out', str(bag), '--duration', str(duration_s), '--storage', storage],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        cwd=ROOT,
+    )
+    print(f'simulated {duration_s:g} s session in {time.perf_counter() - t:.1f} s: {bag}')
+
+
+def raw_read(bag: Path) -> tuple[float, int]:
+    from rosbags.rosbag2 import Reader
+
+    t = time.perf_counter()
+    count = size = 0
+    with Reader(bag) as reader:
+        for _, _, raw in reader.messages():
+            count += 1
+            size += len(raw)
+    return time.perf_counter() - t, count
+
+
+def deserialise_read(bag: Path) -> tuple[float, int]:
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = time.perf_counter()
+    count = 0
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            store.deserialize_cdr(raw, connection.msgtype)
+            count += 1
+    return time.perf_counter() - t, count
+
+
+def evaluate(bag: Path, out: Path) -> float:
+    t = time.perf_counter()
+    subprocess.run(
+        [*CLI, 'evaluate', str(bag), '--out', str(out), '--quiet'],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        cwd=ROOT,
+    )
+    return time.perf_counter() - t
+
+
+_PEAK = """
+import resource, subprocess, sys
+subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+"""
+
+
+def peak_memory_mb(bag: Path, out: Path) -> float:
+    """Peak RSS (MB) of ``arm-tracking evaluate`` alone: a wrapper whose only child it is."""
+    done = subprocess.run(
+        [sys.executable, '-c', _PEAK, *CLI, 'evaluate', str(bag), '--out', str(out), '--quiet'],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    return int(done.stdout.strip().splitlines()[-1]) / 1024.0  # ru_maxrss is in KiB on Linux
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--minutes', type=float, default=10.0, help='speed session length')
+    parser.add_argument('--hours', type=float, default=1.0, help='memory session (0: skip)')
+    parser.add_argument('--repeat', type=int, default=3, help='runs per figure (best counts)')
+    parser.add_argument('--storage', choices=('sqlite3', 'mcap'), default='sqlite3')
+    parser.add_argument('--workdir', type=Path, default=None, help='keep bags and results here')
+    args = parser.parse_args()
+
+    work = args.workdir or Path(tempfile.mkdtemp(prefix='bench_evaluate_'))
+    work.mkdir(parents=True, exist_ok=True)
+    bag = work / f'session_{args.minutes:g}min_{args.storage}'
+    if not bag.exists():
+        simulate(bag, args.minutes * 60.0, args.storage)
+
+    # Interleaved repeats; the best of each is the figure (the machine is shared and noisy).
+    a_s, b_s, c_s = [], [], []
+    count = 0
+    for k in range(args.repeat):
+        a, count = raw_read(bag)
+        b, _ = deserialise_read(bag)
+        c = evaluate(bag, work / f'results_{k}')
+        a_s.append(a)
+        b_s.append(b)
+        c_s.append(c)
+        print(f'  run {k + 1}: (a) {a:.2f} s  (b) {b:.2f} s  (c) {c:.2f} s')
+    a, b, c = min(a_s), min(b_s), min(c_s)
+    print(
+        f'{args.minutes:g}-minute session, {count} messages, {args.storage}, best of {args.repeat}:'
+    )
+    print(f'  (a) rosbags raw read, no deserialisation : {a:7.2f} s')
+    print(f'  (b) rosbags read + deserialise           : {b:7.2f} s')
+    print(f'  (c) arm-tracking evaluate, end to end    : {c:7.2f} s')
+    print(f'  (c)/(a) = {c / a:.2f}  (goal <= 2.0)   (b)/(c) = {b / c:.2f}  (goal >= 3)')
+
+    if args.hours > 0:
+        long_bag = work / f'session_{args.hours:g}h_{args.storage}'
+        if not long_bag.exists():
+            simulate(long_bag, args.hours * 3600.0, args.storage)
+        peak = peak_memory_mb(long_bag, work / 'results_long')
+        print(
+            f'{args.hours:g}-hour session: peak memory of arm-tracking evaluate {peak:.0f} MB '
+            f'(goal <= 1024 MB)'
+        )
+    print(f'bags and results in {work}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
