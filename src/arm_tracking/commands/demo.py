@@ -1,14 +1,525 @@
-"""Placeholder until its issue lands."""
+"""The whole system on simulated hardware, in one process over real DDS.
+
+Three simulated Xsens MTi (Xbus over pseudo-terminals) and a simulated Motive NatNet server
+(unicast on 127.0.0.1) play one seeded session (arm_tracking.simulation) in real time. The real
+nodes — ``imu_driver`` ×3 (namespaces upper_arm, forearm, hand), ``arm_kinematics``,
+``natnet_bridge`` and ``evaluator`` — run in one executor and talk over DDS exactly as they do
+on a robot. Sequence: devices up (arm holding the N-pose) → drivers streaming → motion starts →
+``/arm_kinematics/calibrate`` over the first 2 s of the 3-s N-pose → ``--duration`` s of motion
+→ the evaluator writes its results folder; a summary table goes to stdout, with dropped samples
+per stream and the process's memory growth (for long runs, e.g. ``--duration 1800``).
+
+Rates: IMUs at 100 Hz and OptiTrack at 120 Hz by default (``--imu-rate`` up to 400): a 30-s demo
+then needs well under a minute of wall time on a 2-core machine.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib
+import json
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+NODE_CLASSES = {
+    'imu_driver': ('arm_tracking.nodes.imu_driver', 'ImuDriverNode'),
+    'arm_kinematics': ('arm_tracking.nodes.arm_kinematics', 'ArmKinematicsNode'),
+    'natnet_bridge': ('arm_tracking.nodes.natnet_bridge', 'NatNetBridgeNode'),
+    'evaluator': ('arm_tracking.nodes.evaluator', 'EvaluatorNode'),
+}
+SEGMENTS = ('upper_arm', 'forearm', 'hand')
+JOINTS = ('shoulder', 'elbow', 'wrist')
+STARTUP_TIMEOUT_S = 20.0
+
+
+class DemoError(RuntimeError):
+    """The demo cannot run or did not produce a result; the message says which part."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    del parser
+    parser.add_argument(
+        '--duration', type=float, default=30.0, help='seconds of arm motion (default 30)'
+    )
+    parser.add_argument(
+        '--out', type=Path, default=Path('demo_results'), help='results folder (demo_results)'
+    )
+    parser.add_argument('--seed', type=int, default=0, help='session seed (default 0)')
+    parser.add_argument('--imu-rate', type=int, default=100, help='IMU rate, Hz (10..400; 100)')
+    parser.add_argument(
+        '--optitrack-rate', type=float, default=120.0, help='OptiTrack rate, Hz (120)'
+    )
+    parser.add_argument('--speed', choices=('slow', 'fast', 'mixed'), default='mixed')
+    parser.add_argument(
+        '--no-magnetometer', action='store_true', help='IMUs without magnetic heading'
+    )
+    parser.add_argument(
+        '--multicast', action='store_true', help='NatNet by multicast (default unicast)'
+    )
+    parser.add_argument(
+        '--temporal',
+        choices=('none', 'xcorr', 'paper'),
+        default='xcorr',
+        help='evaluator time alignment (default xcorr: also reports the pipeline latency)',
+    )
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
 
 
 def run(args: argparse.Namespace) -> int:
-    del args
-    raise SystemExit('not implemented yet')
+    if not 10 <= args.imu_rate <= 400:
+        print('arm-tracking demo: --imu-rate must be in 10..400 Hz', file=sys.stderr)
+        return 2
+    if args.duration < 5.0:
+        print('arm-tracking demo: --duration must be at least 5 s', file=sys.stderr)
+        return 2
+    # DDS stays on this machine unless the user configured otherwise.
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    try:
+        classes = _node_classes()
+        report = Demo(args, classes).run()
+    except DemoError as exc:
+        print(f'arm-tracking demo: {exc}', file=sys.stderr)
+        return 1
+    print(report)
+    return 0
+
+
+def _node_classes() -> dict[str, Any]:
+    """The real node classes; a missing one stops the demo with a message naming it."""
+    found: dict[str, Any] = {}
+    missing = []
+    for name, (module_name, class_name) in NODE_CLASSES.items():
+        try:
+            found[name] = getattr(importlib.import_module(module_name), class_name)
+        except (ImportError, AttributeError) as exc:
+            missing.append(f'{name} ({module_name}.{class_name}: {exc})')
+    if missing:
+        raise DemoError('cannot run without the real nodes; missing: ' + '; '.join(missing))
+    return found
+
+
+def _rss_mb() -> float:
+    """Resident memory of this process in MB (Linux /proc; 0 where unavailable)."""
+    try:
+        for line in Path('/proc/self/status').read_text().splitlines():
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return 0.0
+
+
+@dataclass
+class StreamCounts:
+    """Messages seen by the demo's monitor node, per topic."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def callback(self, topic: str) -> Any:
+        def on_message(_msg: Any) -> None:
+            with self.lock:
+                self.counts[topic] = self.counts.get(topic, 0) + 1
+
+        return on_message
+
+    def snapshot(self) -> dict[str, int]:
+        with self.lock:
+            return dict(self.counts)
+
+
+class Demo:
+    def __init__(self, args: argparse.Namespace, classes: dict[str, Any]) -> None:
+        self.args = args
+        self.classes = classes
+        self._stop = threading.Event()
+        self._t0 = time.monotonic()
+        self.quiet = bool(args.quiet)
+
+    def log(self, text: str) -> None:
+        if not self.quiet:
+            print(f'[{time.monotonic() - self._t0:5.1f} s] {text}', flush=True)
+
+    # --- the run ------------------------------------------------------------------------------
+
+    def run(self) -> str:
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+
+        from arm_tracking.simulation.optitrack_model import OptiTrackConfig
+        from arm_tracking.simulation.rig import NatNetServerConfig, SimulatedRig
+        from arm_tracking.simulation.session import SessionConfig
+
+        a = self.args
+        wall_start = time.monotonic()
+        session_config = SessionConfig(
+            duration_s=a.duration + 5.0,  # motion continues past the end while we stop
+            seed=a.seed,
+            speed=a.speed,
+            imu_rate_hz=float(a.imu_rate),
+            magnetometer=not a.no_magnetometer,
+            # the devices tell physical time; any offset is the pipeline's own
+            optitrack=OptiTrackConfig(rate_hz=a.optitrack_rate, offset_s=0.0, skew=0.0),
+        )
+        rig = SimulatedRig(session_config, NatNetServerConfig(multicast=a.multicast))
+        rig.start()
+        self.log(
+            f'simulated devices: Xsens MTi on {", ".join(rig.imu_ports.values())} at '
+            f'{a.imu_rate} Hz; Motive NatNet {"multicast" if a.multicast else "unicast"} on '
+            f'127.0.0.1:{rig.motive.command_port} at {a.optitrack_rate:g} Hz'
+        )
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        # Most nodes share one light, event-driven executor. arm_kinematics gets its own
+        # multi-threaded one: its ~/calibrate handler waits for IMU callbacks of the same node.
+        main_executor = _fast_executor(context)
+        kinematics_executor = MultiThreadedExecutor(num_threads=2, context=context)
+        executors = [main_executor, kinematics_executor]
+        nodes: list[Any] = []
+        spins = [
+            threading.Thread(target=self._spin, args=(e, context), daemon=True) for e in executors
+        ]
+        try:
+            nodes = self._create_nodes(context, rig)
+            self.log('nodes up: ' + ', '.join(n.get_fully_qualified_name() for n in nodes))
+            for node in nodes:
+                if node.get_name() == 'arm_kinematics':
+                    kinematics_executor.add_node(node)
+                else:
+                    main_executor.add_node(node)
+            monitor, counts = self._monitor(context)
+            main_executor.add_node(monitor)
+            nodes.append(monitor)
+            drivers = {
+                n.get_namespace().strip('/'): n for n in nodes if n.get_name() == 'imu_driver'
+            }
+
+            def received() -> dict[str, int]:
+                seen = counts.snapshot()
+                seen.update({f'/{s}/imu/data': d.published['data'] for s, d in drivers.items()})
+                return seen
+
+            for spin in spins:
+                spin.start()
+            self._wait_for_streams(received)
+            rig.clock.start()  # the motion (and its 3-s N-pose) starts now
+            served_at_start = rig.emitted_samples()
+            valid_at_start = dict(rig.motive_source.valid_frames)
+            counts_at_start = received()
+            rss_start = _rss_mb()
+            self._calibrate(monitor)
+            rss_warm = self._wait_motion(rig, received)
+            # same instants at start and end: messages in flight cancel out
+            served_end = rig.emitted_samples()
+            valid_end = dict(rig.motive_source.valid_frames)
+            counts_end = received()
+            rss_end = _rss_mb()
+            evaluator = next(n for n in nodes if n.get_name() == 'evaluator')
+            self.log('evaluating (results folder and plots) ...')
+            results = self._save(evaluator)
+            self.log(f'results written to {results["_path"]}')
+        finally:
+            self._stop.set()
+            self._shutdown(executors, context, nodes, spins)
+            rig.stop()
+        truth = rig.session.spatial.as_dict()
+        drops = _dropped(
+            served_start=served_at_start,
+            served_end=served_end,
+            valid_start=valid_at_start,
+            valid_end=valid_end,
+            seen_start=counts_at_start,
+            seen_end=counts_end,
+        )
+        return _summary(
+            metrics=results,
+            truth=truth,
+            drops=drops,
+            rig=rig,
+            rss=(rss_start, rss_warm, rss_end),
+            wall_s=time.monotonic() - wall_start,
+            args=a,
+        )
+
+    def _spin(self, executor: Any, context: Any) -> None:
+        while context.ok() and not self._stop.is_set():
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception:  # shutdown race
+                if context.ok():
+                    raise
+                return
+
+    def _create_nodes(self, context: Any, rig: Any) -> list[Any]:
+        from rclpy.parameter import Parameter
+
+        def params(**values: Any) -> list[Any]:
+            return [Parameter(k, value=v) for k, v in values.items()]
+
+        a = self.args
+        c = self.classes
+        nodes: list[Any] = []
+        try:
+            for segment in SEGMENTS:
+                nodes.append(
+                    c['imu_driver'](
+                        namespace=segment,
+                        context=context,
+                        parameter_overrides=params(
+                            port=rig.imu_ports[segment],
+                            rate_hz=int(a.imu_rate),
+                            baud=921600,
+                            with_magnetic_field=False,  # orientation is all the arm needs
+                        ),
+                    )
+                )
+            nodes.append(
+                c['arm_kinematics'](
+                    context=context,
+                    parameter_overrides=params(
+                        # three free-running devices: the closest triple of samples can be
+                        # 2/3 of a period apart, so pair within 0.8 periods
+                        sync_tolerance_s=min(0.1, 0.8 / a.imu_rate),
+                        marker_rate_hz=10.0,
+                    ),
+                )
+            )
+            nodes.append(
+                c['natnet_bridge'](
+                    context=context,
+                    parameter_overrides=params(
+                        server_address='127.0.0.1',
+                        local_interface='127.0.0.1',
+                        connection_type='multicast' if a.multicast else 'unicast',
+                        command_port=rig.motive.command_port,
+                        data_port=rig.motive.data_port,
+                        up_axis='y',
+                        publish_markers=False,  # no rviz in the one-process demo
+                        publish_tf=False,
+                    ),
+                )
+            )
+            nodes.append(
+                c['evaluator'](
+                    context=context,
+                    parameter_overrides=params(
+                        output_dir=str(a.out),
+                        save_on_shutdown=False,
+                        temporal_method=a.temporal,
+                    ),
+                )
+            )
+        except Exception as exc:
+            for node in nodes:
+                _close(node)
+            raise DemoError(f'a node failed to start: {exc}') from exc
+        return nodes
+
+    def _monitor(self, context: Any) -> tuple[Any, StreamCounts]:
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        node = Node('demo_monitor', context=context)
+        counts = StreamCounts()
+        # IMU samples are counted by the drivers (``published``); subscribing here too would
+        # double the deserialisation work of the busiest streams.
+        # reliable with a deep queue: what this monitor misses was lost upstream, not here
+        qos = QoSProfile(
+            depth=500, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+        )
+        for topic in [f'/optitrack/rigid_bodies/{j}/pose' for j in JOINTS] + ['/arm/wrist/pose']:
+            node.create_subscription(PoseStamped, topic, counts.callback(topic), qos)
+        return node, counts
+
+    def _wait_for_streams(self, received: Callable[[], dict[str, int]]) -> None:
+        wanted = [f'/{s}/imu/data' for s in SEGMENTS] + [
+            f'/optitrack/rigid_bodies/{j}/pose' for j in JOINTS
+        ]
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while time.monotonic() < deadline:
+            seen = received()
+            if all(seen.get(t, 0) >= 5 for t in wanted):
+                self.log('all streams flowing: ' + ', '.join(wanted))
+                return
+            time.sleep(0.05)
+        seen = received()
+        silent = [t for t in wanted if seen.get(t, 0) < 5]
+        raise DemoError(
+            f'no data after {STARTUP_TIMEOUT_S:.0f} s on {", ".join(silent)} '
+            '(see the node log lines above)'
+        )
+
+    def _calibrate(self, monitor: Any) -> None:
+        from std_srvs.srv import Trigger
+
+        client = monitor.create_client(Trigger, '/arm_kinematics/calibrate')
+        if not client.wait_for_service(timeout_sec=5.0):
+            raise DemoError('service /arm_kinematics/calibrate is not available')
+        self.log('calibrating: N-pose (arm hanging still) for 2 s ...')
+        future = client.call_async(Trigger.Request())
+        deadline = time.monotonic() + 15.0
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if not future.done():
+            raise DemoError('/arm_kinematics/calibrate did not answer within 15 s')
+        response = future.result()
+        if not response.success:
+            raise DemoError(f'N-pose calibration failed: {response.message}')
+        self.log(f'calibrated: {response.message}')
+
+    def _wait_motion(self, rig: Any, received: Callable[[], dict[str, int]]) -> float:
+        """Waits out the motion, printing progress; returns the RSS (MB) at 25 % of it."""
+        duration = float(self.args.duration)
+        next_report = 5.0
+        rss_warm: float | None = None
+        while (now := rig.clock.now_s()) < duration:
+            if now >= next_report:
+                poses = received().get('/arm/wrist/pose', 0)
+                self.log(
+                    f'  t = {now:5.1f} s / {duration:g} s   arm poses {poses}   memory '
+                    f'{_rss_mb():.0f} MB'
+                )
+                next_report += 5.0 if duration <= 120 else 60.0
+            if rss_warm is None and now >= 0.25 * duration:
+                rss_warm = _rss_mb()
+            time.sleep(min(0.2, max(0.0, duration - now)))
+        return rss_warm if rss_warm is not None else _rss_mb()
+
+    def _save(self, evaluator: Any) -> dict[str, Any]:
+        from arm_tracking.evaluation import EvaluationError
+
+        try:
+            path = Path(evaluator.save(Path(self.args.out)))
+        except EvaluationError as exc:
+            raise DemoError(f'the evaluator could not produce results: {exc}') from exc
+        metrics_path = path / 'metrics.json'
+        if not metrics_path.is_file():
+            raise DemoError(f'the evaluator wrote no {metrics_path}')
+        metrics: dict[str, Any] = json.loads(metrics_path.read_text())
+        metrics['_path'] = str(path)
+        return metrics
+
+    @staticmethod
+    def _shutdown(
+        executors: list[Any], context: Any, nodes: list[Any], spins: list[threading.Thread]
+    ) -> None:
+        import rclpy
+
+        for spin in spins:
+            if spin.is_alive():
+                spin.join(timeout=2.0)
+        for node in nodes:  # threads (serial links, NatNet receiver) stop publishing first
+            _close(node)
+        for executor in executors:
+            executor.shutdown(timeout_sec=2.0)  # waits for callbacks still running
+        for node in nodes:
+            with contextlib.suppress(Exception):
+                node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _fast_executor(context: Any) -> Any:
+    """rclpy's C++ events executor where available (Jazzy and later): far less Python work per
+    message than the wait-set executors, which matters with ~1500 messages/s in one process."""
+    try:
+        from rclpy.experimental.events_executor import EventsExecutor
+    except ImportError:
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def _close(node: Any) -> None:
+    close = getattr(node, 'close', None)
+    if callable(close):
+        try:
+            close()
+        except Exception as exc:
+            print(f'arm-tracking demo: closing {node.get_name()}: {exc}', file=sys.stderr)
+
+
+def _dropped(
+    *,
+    served_start: dict[str, int],
+    served_end: dict[str, int],
+    valid_start: dict[str, int],
+    valid_end: dict[str, int],
+    seen_start: dict[str, int],
+    seen_end: dict[str, int],
+) -> list[tuple[str, int, int]]:
+    """(stream, sent by the device during the motion, received on its topic)."""
+    rows = []
+    for segment in SEGMENTS:
+        topic = f'/{segment}/imu/data'
+        sent = served_end[segment] - served_start[segment]
+        rows.append((topic, sent, seen_end.get(topic, 0) - seen_start.get(topic, 0)))
+    for joint in JOINTS:
+        topic = f'/optitrack/rigid_bodies/{joint}/pose'
+        sent = valid_end.get(joint, 0) - valid_start.get(joint, 0)
+        rows.append((topic, sent, seen_end.get(topic, 0) - seen_start.get(topic, 0)))
+    return rows
+
+
+def _summary(
+    *,
+    metrics: dict[str, Any],
+    truth: dict[str, Any],
+    drops: list[tuple[str, int, int]],
+    rig: Any,
+    rss: tuple[float, float, float],
+    wall_s: float,
+    args: argparse.Namespace,
+) -> str:
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    lines = [
+        '',
+        f'arm-tracking demo: {args.duration:g} s of simulated arm motion, seed {args.seed}',
+    ]
+    lines.append('')
+    lines.append(
+        f'{"joint":<10}{"n":>7}{"rmse x":>9}{"rmse y":>9}{"rmse z":>9}{"rmse":>9}'
+        f'{"p95":>9}{"max":>9}   [mm, OptiTrack frame]'
+    )
+    for joint, j in metrics['joints'].items():
+        r = j['rmse']
+        lines.append(
+            f'{joint:<10}{j["n"]:>7}{r["x"] * 1e3:9.1f}{r["y"] * 1e3:9.1f}{r["z"] * 1e3:9.1f}'
+            f'{r["norm"] * 1e3:9.1f}{j["p95_norm"] * 1e3:9.1f}{j["max_abs"]["norm"] * 1e3:9.1f}'
+        )
+    s, t = metrics['spatial'], metrics['temporal']
+    true_rot = Rotation.from_quat(truth['rotation_xyzw'])
+    rot_err = np.degrees((Rotation.from_quat(s['rotation_xyzw']) * true_rot.inv()).magnitude())
+    trans_err = np.linalg.norm(np.subtract(s['translation'], truth['translation'])) * 1e3
+    lines += [
+        '',
+        f'alignment ({s["method"]}, temporal {t["method"]}): scale {s["scale"]:.4f} '
+        f'(true {truth["scale"]:.4f}), rotation off by {rot_err:.2f} deg, translation off by '
+        f'{trans_err:.1f} mm, clock offset {t["offset_s"] * 1e3:.1f} ms',
+        '',
+        f'{"stream":<40}{"sent":>8}{"received":>10}{"lost":>7}',
+    ]
+    for topic, sent, received in drops:
+        lost = max(0, sent - received)
+        lines.append(f'{topic:<40}{sent:>8}{received:>10}{lost:>7}')
+    device_drops = rig.dropped_samples()
+    rss_start, rss_warm, rss_end = rss
+    minutes = max(0.75 * args.duration / 60.0, 1e-9)
+    lines += [
+        f'device-side drops (pty full / late thread): {device_drops}',
+        f'memory: {rss_start:.0f} MB at motion start, {rss_warm:.0f} MB at 25 %, '
+        f'{rss_end:.0f} MB at the end: {(rss_end - rss_warm) / minutes:+.2f} MB/min after '
+        'warm-up (the evaluator keeps every sample for its results)',
+        f'wall time {wall_s:.1f} s; results: {metrics["_path"]} (report.md, metrics.json, '
+        'errors.csv, error_<joint>.png, trajectories_3d.png)',
+    ]
+    return '\n'.join(lines)

@@ -2,8 +2,10 @@
 
 ``SimulatedXsens`` and ``SimulatedMotive`` call their source with *device* time (seconds since
 that device powered up / started streaming). All devices of one demo share a ``SessionClock``;
-each source anchors its device's time onto the session clock at its first call, so every device
-reports the same physical motion at the same wall time whatever order they started in.
+each source anchors its device's time onto the monotonic clock at its first call, so every
+device reports the same physical motion at the same wall time whatever order they started in.
+Before the clock's ``start()`` (and at any negative session time) the arm holds the N-pose of
+t = 0, so a demo can bring its drivers up first and then start the motion.
 
 Samples are produced a block at a time (``BLOCK_S`` seconds, vectorised) and cached, so a source
 call costs a dictionary lookup, not a kinematics evaluation; memory stays bounded for any
@@ -33,7 +35,8 @@ BlockT = TypeVar('BlockT')
 
 
 class SessionClock:
-    """Physical session time: seconds since ``start()`` on the monotonic clock."""
+    """Physical session time: seconds since ``start()`` on the monotonic clock (the motion
+    starts then; ``start()`` may be called again to restart it)."""
 
     def __init__(self) -> None:
         self.start_monotonic_s = time.monotonic()
@@ -43,6 +46,9 @@ class SessionClock:
 
     def now_s(self) -> float:
         return time.monotonic() - self.start_monotonic_s
+
+    def session_time_s(self, monotonic_s: float) -> float:
+        return monotonic_s - self.start_monotonic_s
 
 
 class _AnchoredBlocks(Generic[BlockT]):
@@ -55,21 +61,22 @@ class _AnchoredBlocks(Generic[BlockT]):
         self.rate_hz = rate_hz
         self._block_n = max(1, round(BLOCK_S * rate_hz))
         self._make_block = make_block
-        self._device_to_session_s: float | None = None
+        self._device_zero_monotonic_s: float | None = None
         self._blocks: OrderedDict[int, BlockT] = OrderedDict()
         self._lock = threading.Lock()
         self.calls = 0  # samples served (the device asked for one per sample it emitted)
 
     def reanchor(self) -> None:
         """The device restarted its clock (replug / restart): anchor again at the next call."""
-        self._device_to_session_s = None
+        self._device_zero_monotonic_s = None
 
     def locate(self, device_time_s: float) -> tuple[BlockT, int]:
         with self._lock:
             self.calls += 1
-            if self._device_to_session_s is None:
-                self._device_to_session_s = self._clock.now_s() - device_time_s
-            k = max(0, round((device_time_s + self._device_to_session_s) * self.rate_hz))
+            if self._device_zero_monotonic_s is None:
+                self._device_zero_monotonic_s = time.monotonic() - device_time_s
+            t = self._clock.session_time_s(device_time_s + self._device_zero_monotonic_s)
+            k = max(0, round(t * self.rate_hz))
             b = k // self._block_n
             block = self._blocks.get(b)
             if block is None:
@@ -118,6 +125,7 @@ class LiveMotiveSource:
         self._blocks: _AnchoredBlocks[OptiTrackSamples] = _AnchoredBlocks(
             clock, session.optitrack.config.rate_hz, session.optitrack_samples
         )
+        self.valid_frames: dict[str, int] = {}  # per rigid body: frames it was tracked in
 
     def reanchor(self) -> None:
         self._blocks.reanchor()
@@ -131,6 +139,7 @@ class LiveMotiveSource:
         states = []
         for track in block.bodies.values():
             valid = bool(track.tracking_valid[i])
+            self.valid_frames[track.name] = self.valid_frames.get(track.name, 0) + int(valid)
             states.append(
                 RigidBodyState(
                     id=track.id,
