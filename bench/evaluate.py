@@ -123,9 +123,7 @@ def main() -> int:
         c_s.append(c)
         print(f'  run {k + 1}: (a) {a:.2f} s  (b) {b:.2f} s  (c) {c:.2f} s')
     a, b, c = min(a_s), min(b_s), min(c_s)
-    print(
-        f'{args.minutes:g}-minute session, {count} messages, {args.storage}, best of {args.repeat}:'
-    )
+    print(f'{args.minutes:g}-minute session, {count} messages, {args.storage}:')
     print(f'  (a) rosbags raw read, no deserialisation : {a:7.2f} s')
     print(f'  (b) rosbags read + deserialise           : {b:7.2f} s')
     print(f'  (c) arm-tracking evaluate, end to end    : {c:7.2f} s')
