@@ -98,7 +98,10 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
         assert abs(np.dot(q, expected)) == pytest.approx(1.0, abs=1e-6)
         assert m.angular_velocity.z == pytest.approx(YAW_RATE_RAD_S, rel=1e-6)
         assert m.linear_acceleration.z == pytest.approx(9.81, rel=1e-6)
-    assert list(data.messages[0].orientation_covariance)[0] == pytest.approx(0.0175**2)
+    var = 0.0175**2
+    assert list(data.messages[0].orientation_covariance) == pytest.approx(
+        [var, 0, 0, 0, var, 0, 0, 0, var]
+    )
     assert raw.messages[0].orientation_covariance[0] == -1.0
     assert mag.messages[-1].magnetic_field.y == pytest.approx(MAG_TESLA[1], rel=1e-6)
     # stamps: the device clock mapped to host time; steady 2.5 ms steps, near emission time
