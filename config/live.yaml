@@ -4,7 +4,34 @@
 
 # --- imu_driver (one per segment, namespaces upper_arm, forearm, hand) ---
 /**/imu_driver:
-  ros__parameters: {}
+  ros__parameters:
+    # port comes from the launch file (<segment>_port); frame_id defaults to <segment>_imu.
+    protocol: xbus              # xbus (Xsens MTi-G-700) | line (home-made BT IMU) | witmotion
+    baud: 115200                # bit/s the device uses when the port opens (Xsens default)
+    target_baud: 0              # 0: keep it if it carries the output, else the smallest that does
+    rate_hz: 400                # xbus output rate; 400 Hz needs >= 460800 baud (switched for you)
+    configure_device: true      # false: listen only (device configured in MT Manager)
+    with_magnetic_field: true   # imu/mag at <= 100 Hz
+    orientation_stddev_rad: 0.0175           # ~1 deg (MTi-G-700 roll/pitch spec is 0.2-0.5 deg)
+    angular_velocity_stddev_rad_s: 0.005
+    linear_acceleration_stddev_m_s2: 0.02
+    magnetic_field_stddev_tesla: 5.0e-07
+    magnetic_field_au_tesla: 5.0e-05         # local field strength = 1 a.u. of the MTi output
+    use_device_clock: true      # stamps from the device sample clock (jitter/drift filtered)
+    clock_time_constant_s: 20.0
+    reconnect_min_s: 0.2
+    reconnect_max_s: 5.0
+    stale_after_s: 1.0
+    diagnostics_period_s: 1.0
+    # line protocol (protocol: line), see arm_tracking.imu.line_protocol
+    line_fields: [t, ax, ay, az, gx, gy, gz, qw, qx, qy, qz]
+    line_tag: AIMU
+    line_time_unit: ms
+    line_acceleration_unit: m/s2
+    line_rate_unit: rad/s
+    line_magnetic_unit: uT
+    line_checksum: optional
+    witmotion_magnetic_lsb_tesla: 1.0e-07
 
 # --- arm_kinematics ---
 /**/arm_kinematics:
