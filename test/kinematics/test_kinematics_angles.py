@@ -164,3 +164,34 @@ def test_bad_inputs_are_named():
         ArmModel(side='middle')
     with pytest.raises(ValueError, match='forearm_length_m'):
         ArmModel(forearm_length_m=-0.1)
+
+
+def test_long_inputs_are_processed_across_chunk_boundaries_like_the_generic_code():
+    from arm_tracking.kinematics import joint_angles_and_positions
+    from arm_tracking.kinematics._soa import CHUNK
+
+    n = 2 * CHUNK + 5
+    theta = random_angles(8, n)
+    q = segment_orientations_from_angles(RIGHT, theta)
+    # Generic (..., 4) quaternion code as the reference for the orientations and positions.
+    axes = RIGHT.joint_axes
+    rot = [quat.from_axis_angle(axes[j], theta[:, j]) for j in range(7)]
+    upper = quat.multiply(quat.multiply(rot[0], rot[1]), rot[2])
+    fore = quat.multiply(upper, quat.multiply(rot[3], rot[4]))
+    hand = quat.multiply(fore, quat.multiply(rot[5], rot[6]))
+    for s, ref in zip(SEGMENTS, (upper, fore, hand), strict=True):
+        np.testing.assert_allclose(q[s], ref, atol=1e-12)
+    angles, positions = joint_angles_and_positions(RIGHT, q, 'constrained')
+    np.testing.assert_allclose(angles, theta, atol=1e-9)
+    elbow = quat.rotate(upper, [0, 0, -RIGHT.upper_arm_length_m])
+    wrist = elbow + quat.rotate(fore, [0, 0, -RIGHT.forearm_length_m])
+    np.testing.assert_allclose(positions['elbow'], elbow, atol=1e-12)
+    np.testing.assert_allclose(positions['wrist'], wrist, atol=1e-12)
+    np.testing.assert_allclose(joint_positions(RIGHT, q)['wrist'], wrist, atol=1e-12)
+
+
+def test_empty_input_gives_empty_output():
+    q = {s: np.zeros((0, 4)) for s in SEGMENTS}
+    assert joint_angles(RIGHT, q).shape == (0, 7)
+    assert joint_positions(RIGHT, q, 'constrained')['hand_tip'].shape == (0, 3)
+    assert segment_orientations_from_angles(RIGHT, np.zeros((0, 7)))['hand'].shape == (0, 4)

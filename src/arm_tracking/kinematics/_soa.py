@@ -9,6 +9,8 @@ exploiting the sparse axes makes the kinematics several times faster than the ge
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
@@ -19,36 +21,57 @@ Quat = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 _MIN_NORM = 1e-9
 
 
-def from_array(q: npt.ArrayLike, name: str) -> tuple[Quat, tuple[int, ...]]:
-    """Unit quaternion components of (..., 4) x, y, z, w and the leading shape.
+def sandwich_matrix(left: npt.ArrayLike, right: npt.ArrayLike) -> FloatArray:
+    """The 4 × 4 matrix M with M q = left ⊗ q ⊗ right for every q (x, y, z, w vectors).
 
-    Samples with a zero or non-finite norm become NaN (one bad sample must not cost the others).
+    Both products are linear in q, so a constant rotation on each side costs one (4, 4) @ (4, N)
+    matrix product instead of two quaternion products per sample.
     """
+    from arm_tracking.geometry import quaternion as quat
+
+    basis = np.eye(4)
+    out: FloatArray = quat.multiply(quat.multiply(left, basis), right).T
+    return out
+
+
+#: Samples per chunk: the temporaries of one chunk stay in cache, which on this kind of machine
+#: makes the vectorised kinematics about twice as fast as whole-array passes.
+CHUNK = 16384
+
+
+def flat_quaternions(q: npt.ArrayLike, name: str) -> tuple[FloatArray, tuple[int, ...]]:
+    """``q`` as (M, 4) float64 rows and its leading shape; ValueError naming ``name`` otherwise."""
     arr = np.asarray(q, dtype=np.float64)
     if arr.ndim == 0 or arr.shape[-1] != 4:
         raise ValueError(
             f'{name}: expected quaternions of shape (N, 4) in x, y, z, w order, '
             f'got shape {arr.shape}'
         )
-    lead = arr.shape[:-1]
-    comps = np.ascontiguousarray(arr.reshape(-1, 4).T)  # free when the input came from to_array
-    x, y, z, w = comps
-    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    return arr.reshape(-1, 4), arr.shape[:-1]
+
+
+def chunks(m: int) -> Iterator[slice]:
+    """Consecutive slices of at most CHUNK samples covering range(m) (one empty slice if m = 0)."""
+    if m == 0:
+        yield slice(0, 0)
+    for start in range(0, m, CHUNK):
+        yield slice(start, min(start + CHUNK, m))
+
+
+def components(rows: FloatArray, sandwich: FloatArray | None = None) -> Quat:
+    """Unit quaternion components of (c, 4) rows; with ``sandwich`` (:func:`sandwich_matrix`)
+    those of left ⊗ q ⊗ right. Rows with a zero or non-finite norm become NaN (one bad sample
+    must not cost the others)."""
+    comps = np.ascontiguousarray(rows.T) if sandwich is None else sandwich @ rows.T
+    norm = np.sqrt(np.einsum('ij,ij->j', comps, comps))
     inv = np.divide(1.0, norm, out=np.full_like(norm, np.nan), where=norm >= _MIN_NORM)
-    return (x * inv, y * inv, z * inv, w * inv), lead
+    comps *= inv
+    return (comps[0], comps[1], comps[2], comps[3])
 
 
-def to_array(q: Quat | FloatArray, lead: tuple[int, ...]) -> FloatArray:
-    """(..., 4) x, y, z, w from components (a transposed view when ``lead`` is 1-D)."""
-    stacked = np.asarray(q)
-    out: FloatArray = stacked.reshape(4, -1).T.reshape(*lead, 4)
-    return out
-
-
-def vectors_to_array(v: FloatArray, lead: tuple[int, ...]) -> FloatArray:
-    """(..., 3) from a (3, M) component array."""
-    out: FloatArray = v.T.reshape(*lead, 3)
-    return out
+def store(out: FloatArray, sl: slice, comps: Quat | FloatArray) -> None:
+    """Write (k, c) components into rows ``sl`` of an (M, k) output."""
+    out[sl] = np.asarray(comps).T
 
 
 def mul(a: Quat, b: Quat) -> Quat:

@@ -87,26 +87,26 @@ def _angles_soa(model: ArmModel, seg: Sequence[_soa.Quat]) -> FloatArray:
     return out
 
 
-def segment_components(
+def segment_arrays(
     segment_orientations: Mapping[str, npt.ArrayLike],
-) -> tuple[list[_soa.Quat], tuple[int, ...]]:
-    """Unit quaternion components of the three arm segments, all of one shape."""
+) -> tuple[list[FloatArray], tuple[int, ...]]:
+    """The three arm segments' quaternions as (M, 4) rows, all of one shape; clear errors."""
     missing = [s for s in SEGMENTS if s not in segment_orientations]
     if missing:
         raise ValueError(
             f'segment orientations missing for {missing} (got {sorted(segment_orientations)})'
         )
-    comps, leads = [], []
+    flats, leads = [], []
     for s in SEGMENTS:
-        q, lead = _soa.from_array(segment_orientations[s], f'segment {s!r}')
-        comps.append(q)
+        rows, lead = _soa.flat_quaternions(segment_orientations[s], f'segment {s!r}')
+        flats.append(rows)
         leads.append(lead)
     if len(set(leads)) != 1:
         detail = ', '.join(f'{s}: {(*lead, 4)}' for s, lead in zip(SEGMENTS, leads, strict=True))
         raise ValueError(
             f'segment orientations must have equal shapes (time-aligned), got {detail}'
         )
-    return comps, leads[0]
+    return flats, leads[0]
 
 
 def joint_angles(model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLike]) -> FloatArray:
@@ -115,9 +115,11 @@ def joint_angles(model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLi
     ``segment_orientations`` maps 'upper_arm', 'forearm', 'hand' to (N, 4) x, y, z, w (a single
     (4,) sample gives (7,)). Samples with a zero or non-finite quaternion give NaN angles.
     """
-    comps, lead = segment_components(segment_orientations)
-    out: FloatArray = _angles_soa(model, comps).T.reshape(*lead, len(JOINT_NAMES))
-    return out
+    flats, lead = segment_arrays(segment_orientations)
+    out = np.empty((len(flats[0]), len(JOINT_NAMES)))
+    for sl in _soa.chunks(len(out)):
+        _soa.store(out, sl, _angles_soa(model, [_soa.components(f[sl]) for f in flats]))
+    return out.reshape(*lead, len(JOINT_NAMES))
 
 
 def _orientations_soa(model: ArmModel, theta: FloatArray) -> list[_soa.Quat]:
@@ -155,6 +157,10 @@ def segment_orientations_from_angles(
             f'order, got {theta.shape}'
         )
     lead = theta.shape[:-1]
-    rows = np.ascontiguousarray(theta.reshape(-1, len(JOINT_NAMES)).T)
-    segs = _orientations_soa(model, rows)
-    return {s: _soa.to_array(q, lead) for s, q in zip(SEGMENTS, segs, strict=True)}
+    flat = theta.reshape(-1, len(JOINT_NAMES))
+    out = {s: np.empty((len(flat), 4)) for s in SEGMENTS}
+    for sl in _soa.chunks(len(flat)):
+        segs = _orientations_soa(model, np.ascontiguousarray(flat[sl].T))
+        for s, q in zip(SEGMENTS, segs, strict=True):
+            _soa.store(out[s], sl, q)
+    return {s: q.reshape(*lead, 4) for s, q in out.items()}

@@ -33,6 +33,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from arm_tracking.geometry import quaternion as quat
+from arm_tracking.kinematics import _soa
 from arm_tracking.kinematics._inputs import normalized_or_nan
 from arm_tracking.kinematics.model import SEGMENTS
 
@@ -134,20 +135,33 @@ class Calibration:
             raise ValueError(
                 f'sensor orientations missing for {missing} (got {sorted(sensor_orientations)})'
             )
-        out = {s: self._segment(s, sensor_orientations[s]) for s in needed}
-        if self.has_torso:
-            torso_inv = quat.conjugate(out.pop(TORSO))
-            out = {s: quat.multiply(torso_inv, q) for s, q in out.items()}
-        return out
-
-    def _segment(self, name: str, q_sensor: npt.ArrayLike) -> FloatArray:
-        c = self.segments.get(name)
-        q = normalized_or_nan(q_sensor, f'sensor orientation {name!r}')
-        if c is None:
-            return q
-        return quat.multiply(
-            quat.multiply(quat.conjugate(c.heading), q), quat.conjugate(c.mounting)
-        )
+        shapes = {s: np.asarray(sensor_orientations[s]).shape for s in needed}
+        if len(set(shapes.values())) != 1:
+            raise ValueError(
+                f'sensor orientations must have equal shapes (time-aligned), got {shapes}'
+            )
+        flats = {}
+        sandwiches: dict[str, FloatArray | None] = {}
+        for name in needed:
+            flats[name], lead = _soa.flat_quaternions(
+                sensor_orientations[name], f'sensor orientation {name!r}'
+            )
+            c = self.segments.get(name)
+            sandwiches[name] = (
+                None
+                if c is None
+                else _soa.sandwich_matrix(quat.conjugate(c.heading), quat.conjugate(c.mounting))
+            )
+        arm = [s for s in needed if s != TORSO]
+        out = {s: np.empty(flats[s].shape) for s in arm}
+        for sl in _soa.chunks(len(flats[arm[0]])):
+            comps = {s: _soa.components(flats[s][sl], sandwiches[s]) for s in needed}
+            if self.has_torso:
+                torso = comps.pop(TORSO)
+                comps = {s: _soa.conj_mul(torso, q) for s, q in comps.items()}
+            for s in arm:
+                _soa.store(out[s], sl, comps[s])
+        return {s: q.reshape(*lead, 4) for s, q in out.items()}
 
     def summary(self) -> str:
         """One line per segment: heading offset, tilt correction, window motion."""

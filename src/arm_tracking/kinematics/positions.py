@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from arm_tracking.geometry.twist import exp_twist
 from arm_tracking.kinematics import _soa
-from arm_tracking.kinematics.angles import _angles_soa, _orientations_soa, segment_components
+from arm_tracking.kinematics.angles import _angles_soa, _orientations_soa, segment_arrays
 from arm_tracking.kinematics.model import JOINT_NAMES, POSITION_KEYS, ArmModel
 
 FloatArray = NDArray[np.float64]
@@ -34,27 +34,48 @@ def _check_mode(mode: str) -> None:
 
 
 def _chain(
-    model: ArmModel, seg: Sequence[_soa.Quat], lead: tuple[int, ...]
-) -> dict[str, FloatArray]:
+    model: ArmModel, seg: Sequence[_soa.Quat], out: dict[str, FloatArray], sl: slice
+) -> None:
     lu, lf, lh = model.segment_lengths_m
     elbow = _soa.down_vector(seg[0], lu)
     wrist = elbow + _soa.down_vector(seg[1], lf)
     tip = wrist + _soa.down_vector(seg[2], lh)
-    points = (np.zeros_like(elbow), elbow, wrist, tip)
-    return {k: _soa.vectors_to_array(p, lead) for k, p in zip(POSITION_KEYS, points, strict=True)}
+    for key, value in (('elbow', elbow), ('wrist', wrist), ('hand_tip', tip)):
+        _soa.store(out[key], sl, value)
+
+
+def _solve(
+    model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLike], mode: str, angles: bool
+) -> tuple[FloatArray | None, dict[str, FloatArray]]:
+    if mode not in MODES:
+        raise ValueError(
+            f"joint_positions: mode {mode!r} is invalid, expected 'direct' or 'constrained'"
+        )
+    flats, lead = segment_arrays(segment_orientations)
+    m = len(flats[0])
+    positions = {k: np.empty((m, 3)) for k in POSITION_KEYS}
+    positions['shoulder'][:] = 0.0
+    theta = np.empty((m, len(JOINT_NAMES))) if angles else None
+    for sl in _soa.chunks(m):
+        seg = [_soa.components(f[sl]) for f in flats]
+        if theta is not None or mode == 'constrained':
+            chunk_angles = _angles_soa(model, seg)
+            if theta is not None:
+                _soa.store(theta, sl, chunk_angles)
+            if mode == 'constrained':
+                seg = _orientations_soa(model, chunk_angles)
+        _chain(model, seg, positions, sl)
+    shaped = {k: p.reshape(*lead, 3) for k, p in positions.items()}
+    return (None if theta is None else theta.reshape(*lead, len(JOINT_NAMES))), shaped
 
 
 def joint_angles_and_positions(
     model: ArmModel, segment_orientations: Mapping[str, npt.ArrayLike], mode: str = 'direct'
 ) -> tuple[FloatArray, dict[str, FloatArray]]:
     """:func:`joint_angles` and :func:`joint_positions` in one pass (the angles once)."""
-    _check_mode(mode)
-    seg, lead = segment_components(segment_orientations)
-    angles = _angles_soa(model, seg)
-    if mode == 'constrained':
-        seg = _orientations_soa(model, angles)
-    positions = _chain(model, seg, lead)
-    return angles.T.reshape(*lead, len(JOINT_NAMES)), positions
+    theta, positions = _solve(model, segment_orientations, mode, angles=True)
+    assert theta is not None
+    return theta, positions
 
 
 def joint_positions(
@@ -68,11 +89,7 @@ def joint_positions(
     arm_base. ``mode`` is 'direct' or 'constrained' (module docstring). Samples with a zero or
     non-finite quaternion give NaN positions.
     """
-    _check_mode(mode)
-    seg, lead = segment_components(segment_orientations)
-    if mode == 'constrained':
-        seg = _orientations_soa(model, _angles_soa(model, seg))
-    return _chain(model, seg, lead)
+    return _solve(model, segment_orientations, mode, angles=False)[1]
 
 
 def forward_kinematics_poe(model: ArmModel, angles: npt.ArrayLike) -> dict[str, FloatArray]:

@@ -175,29 +175,33 @@ class ArmKinematicsNode(Node):
     # --- input -------------------------------------------------------------------------------
 
     def _on_imu(self, segment: str, msg: Imu) -> None:
+        result = self.ingest(segment, msg)
+        if result is not None:
+            self.publish(*result)
+
+    def ingest(self, segment: str, msg: Imu) -> tuple[ArmState, int] | None:
+        """Everything but publishing: check, synchronise, record the N-pose, compute.
+
+        Returns the arm state and its stamp (ns) when ``msg`` completes a sample set.
+        """
+        start = time.perf_counter()
         o = msg.orientation
         orientation = (o.x, o.y, o.z, o.w)
         self._received[segment] += 1
         if msg.orientation_covariance[0] == -1.0 or not valid_orientation(orientation):
             self._invalid[segment] += 1
-            return
+            return None
         w = msg.angular_velocity
         sample = Sample(_stamp_ns(msg.header.stamp), orientation, (w.x, w.y, w.z))
         sample_set = self._sync.add(segment, sample)
         if sample_set is None:
-            return
+            return None
         self._record(sample_set)
-        state = self.process(sample_set)
-        self.publish(state, sample_set.stamp_ns)
-
-    def process(self, sample_set: SampleSet) -> ArmState:
-        """The per-sample-set computation (timed for diagnostics and bench/kinematics.py)."""
-        start = time.perf_counter()
         state = self._tracker.process(
             {s: sample.orientation_xyzw for s, sample in sample_set.samples.items()}
         )
         self._processing_s.append(time.perf_counter() - start)
-        return state
+        return state, sample_set.stamp_ns
 
     # --- output ------------------------------------------------------------------------------
 
