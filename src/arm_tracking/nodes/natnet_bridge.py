@@ -7,7 +7,8 @@ Publishes (DESIGN.md section 3), all in frame ``frame_id`` (default ``optitrack`
 - TF ``frame_id -> frame_id/<name>``;
 - ``/optitrack/markers`` (visualization_msgs/MarkerArray): one SPHERE per labeled marker,
   ``ns`` = the Motive model (rigid body) name or ``unlabeled``, ``id`` = the NatNet marker id
-  (model id << 16 | marker index), scale = marker size, red when occluded, lifetime 0.1 s;
+  (model id << 16 | marker index), scale = marker size, red when occluded, lifetime 0.2 s,
+  at most ``marker_rate_hz`` (default 30 Hz: it is for viewing; poses go out every frame);
 - ``/diagnostics``: frame rate, frame-number-gap drops, decode errors, latencies, server and
   NatNet versions, clock-sync state, invalid-body count, restarts.
 
@@ -71,6 +72,15 @@ PARAMETERS: tuple[Param, ...] = (
         'their Motive names',
     ),
     Param('publish_markers', True, 'publish labeled markers on /optitrack/markers'),
+    Param(
+        'marker_rate_hz',
+        30.0,
+        'maximum /optitrack/markers rate (a MarkerArray of 20 markers costs ~2 ms to '
+        'publish from Python); 0: every frame',
+        unit='Hz',
+        min_value=0.0,
+        max_value=1000.0,
+    ),
     Param('publish_tf', True, 'broadcast frame_id -> frame_id/<name> on /tf'),
     Param(
         'silence_timeout_s',
@@ -112,7 +122,8 @@ POSE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,  # matches reliable and best-effort subscribers
     durability=DurabilityPolicy.VOLATILE,
 )
-MARKER_LIFETIME = Duration(sec=0, nanosec=100_000_000)
+MARKER_LIFETIME = Duration(sec=0, nanosec=200_000_000)
+MARKER_CACHE_SIZE = 4096
 
 
 def _stamp(ns: int) -> Time:
@@ -131,7 +142,11 @@ class NatNetBridgeNode(Node):
         self._frame_id: str = p['frame_id']
         self._publish_markers: bool = p['publish_markers']
         self._publish_tf: bool = p['publish_tf']
-        self._pose_pubs: dict[str, Any] = {}
+        self._body_outputs: dict[str, tuple[Any, PoseStamped, TransformStamped]] = {}
+        self._marker_cache: dict[int, Marker] = {}
+        rate = p['marker_rate_hz']
+        self._marker_period_s = 1.0 / rate if rate > 0 else 0.0
+        self._last_markers_mono = -1e9
         self._marker_pub = self.create_publisher(MarkerArray, '/optitrack/markers', POSE_QOS)
         self._tf = transform_broadcaster(self) if self._publish_tf else None
         self._rate = RateMeter()
@@ -180,17 +195,26 @@ class NatNetBridgeNode(Node):
             f'{sorted(self._names.by_id.values())}'
         )
 
-    def _pose_pub(self, name: str) -> Any:
-        pub = self._pose_pubs.get(name)
-        if pub is None:
+    def _outputs(self, name: str) -> tuple[Any, PoseStamped, TransformStamped]:
+        """Publisher and reusable messages of one body (building messages costs more than
+        filling them: rclpy messages are heavy Python objects)."""
+        out = self._body_outputs.get(name)
+        if out is None:
             pub = self.create_publisher(
                 PoseStamped, f'/optitrack/rigid_bodies/{name}/pose', POSE_QOS
             )
-            self._pose_pubs[name] = pub
-        return pub
+            pose = PoseStamped()
+            pose.header.frame_id = self._frame_id
+            tf = TransformStamped()
+            tf.header.frame_id = self._frame_id
+            tf.child_frame_id = f'{self._frame_id}/{name}'
+            out = (pub, pose, tf)
+            self._body_outputs[name] = out
+        return out
 
     def _on_frame(self, received: ReceivedFrame) -> None:
-        self._rate.tick(time.monotonic())
+        mono = time.monotonic()
+        self._rate.tick(mono)
         self._last_latency = received.latency
         if self._client.models is None:
             self._frames_without_models += 1
@@ -207,47 +231,51 @@ class NatNetBridgeNode(Node):
                 continue
             x, y, z = self._axes.position(body.position)
             qx, qy, qz, qw = self._axes.orientation(body.orientation_xyzw)
-            msg = PoseStamped()
+            pub, msg, tf = self._outputs(name)
             msg.header.stamp = stamp
-            msg.header.frame_id = self._frame_id
             pos, rot = msg.pose.position, msg.pose.orientation
             pos.x, pos.y, pos.z = x, y, z
             rot.x, rot.y, rot.z, rot.w = qx, qy, qz, qw
-            self._pose_pub(name).publish(msg)
+            pub.publish(msg)
             if self._tf is not None:
-                t = TransformStamped()
-                t.header = msg.header
-                t.child_frame_id = f'{self._frame_id}/{name}'
-                tr = t.transform.translation
+                tf.header.stamp = stamp
+                tr, tq = tf.transform.translation, tf.transform.rotation
                 tr.x, tr.y, tr.z = x, y, z
-                t.transform.rotation = msg.pose.orientation
-                transforms.append(t)
+                tq.x, tq.y, tq.z, tq.w = qx, qy, qz, qw
+                transforms.append(tf)
         if transforms and self._tf is not None:
             self._tf.sendTransform(transforms)
-        if self._publish_markers and received.frame.labeled_markers:
+        if (
+            self._publish_markers
+            and received.frame.labeled_markers
+            and mono - self._last_markers_mono >= self._marker_period_s
+        ):
+            self._last_markers_mono = mono
             self._marker_pub.publish(self._markers(received, stamp))
 
     def _markers(self, received: ReceivedFrame, stamp: Time) -> MarkerArray:
         array = MarkerArray()
+        cache = self._marker_cache
         for m in received.frame.labeled_markers:
-            mk = Marker()
-            mk.header.stamp = stamp
-            mk.header.frame_id = self._frame_id
+            mk = cache.get(m.id)
+            if mk is None:
+                mk = Marker()
+                mk.header.frame_id = self._frame_id
+                mk.id = m.id if m.id < 2**31 else m.id - 2**32
+                mk.type = Marker.SPHERE
+                mk.action = Marker.ADD
+                mk.pose.orientation.w = 1.0
+                mk.color.a = 1.0
+                mk.lifetime = MARKER_LIFETIME
+                if len(cache) < MARKER_CACHE_SIZE:
+                    cache[m.id] = mk
             mk.ns = self._names.marker_namespace(m.model_id)
-            mk.id = m.id if m.id < 2**31 else m.id - 2**32
-            mk.type = Marker.SPHERE
-            mk.action = Marker.ADD
+            mk.header.stamp = stamp
             x, y, z = self._axes.position(m.position)
             mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = x, y, z
-            mk.pose.orientation.w = 1.0
             size = m.size if m.size > 0 else 0.01
             mk.scale.x = mk.scale.y = mk.scale.z = size
-            mk.color.a = 1.0
-            if m.occluded:
-                mk.color.r = 1.0
-            else:
-                mk.color.g = 1.0
-            mk.lifetime = MARKER_LIFETIME
+            mk.color.r, mk.color.g = (1.0, 0.0) if m.occluded else (0.0, 1.0)
             array.markers.append(mk)
         return array
 
@@ -266,7 +294,7 @@ class NatNetBridgeNode(Node):
             'foreign_packets': s.foreign_packets,
             'invalid_bodies': self._invalid_bodies,
             'frames_without_models': self._frames_without_models,
-            'published_bodies': ','.join(sorted(self._pose_pubs)),
+            'published_bodies': ','.join(sorted(self._body_outputs)),
         }
         if lat is not None:
             values['system_latency_ms'] = f'{lat.system_s * 1e3:.2f}'

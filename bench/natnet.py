@@ -1,0 +1,250 @@
+"""NatNet benchmarks (issue 5), each printed beside a baseline measured in the same run.
+
+1. Decode throughput of a NatNet 4.1 frame with 3 rigid bodies and 20 labeled markers
+   (goal >= 50,000 frames/s). Baseline: a bare ``struct.unpack_from`` walk over the same bytes
+   that reads every field but builds no objects and checks nothing — the floor for any
+   pure-Python decoder.
+2. CPU share of the natnet_bridge node (rclpy, real DDS, publishing poses, TF and markers)
+   receiving a simulated Motive at 360 Hz (multicast on loopback; the simulator runs in a child
+   process so its CPU is not counted), over ``--seconds`` (default 60; goal <= 10% of one
+   core). Baseline: a bare UDP receive loop on the same stream for the same time.
+
+    .venv/bin/python bench/natnet.py [--seconds 60] [--skip-cpu]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import resource
+import socket
+import struct
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
+
+from arm_tracking.natnet import (
+    FrameOfData,
+    LabeledMarker,
+    RigidBody,
+    Version,
+    decode_packet,
+    encode_packet,
+)
+
+V41 = Version(4, 1)
+GOAL_FRAMES_S = 50_000
+GOAL_CPU = 0.10
+
+
+def frame_packet() -> bytes:
+    bodies = tuple(
+        RigidBody.of(i + 1, (0.1 * i, 1.5, -0.2), (0.0, 0.38, 0.0, 0.92), mean_error=2e-4)
+        for i in range(3)
+    )
+    markers = tuple(
+        LabeledMarker.of(((i % 3 + 1) << 16) | (i + 1), (0.01 * i, 1.4, 0.3), 0.014, params=12)
+        for i in range(20)
+    )
+    frame = FrameOfData(
+        123456,
+        rigid_bodies=bodies,
+        labeled_markers=markers,
+        timestamp=514.25,
+        camera_mid_exposure=10**12,
+        camera_data_received=10**12 + 20_000,
+        transmit=10**12 + 40_000,
+    )
+    return encode_packet(frame, V41)
+
+
+_I = struct.Struct('<i')
+_II = struct.Struct('<ii')
+_RB = struct.Struct('<i3f4ffH')
+_LM = struct.Struct('<i3ffHf')
+_SUFFIX = struct.Struct('<IIdQQQIIHi')
+
+
+def raw_pass(data: bytes) -> int:
+    """Reads every field of the 4.1 frame with unpack_from; no objects, no checks."""
+    o = 8  # header, frame number
+    for _ in range(2):  # marker sets, legacy markers (empty here)
+        n, _size = _II.unpack_from(data, o)
+        o += 8 + 12 * n
+    n, _size = _II.unpack_from(data, o)
+    o += 8
+    for _ in range(n):
+        _RB.unpack_from(data, o)
+        o += _RB.size
+    for _ in range(2):  # skeletons, assets (empty here)
+        o += 8
+    n, _size = _II.unpack_from(data, o)
+    o += 8
+    for _ in range(n):
+        _LM.unpack_from(data, o)
+        o += _LM.size
+    o += 16  # force plates, devices (empty)
+    _SUFFIX.unpack_from(data, o)
+    return o + _SUFFIX.size
+
+
+def rate(fn, arg, seconds: float) -> float:
+    n = 0
+    batch = 1000
+    t0 = time.perf_counter()
+    while True:
+        for _ in range(batch):
+            fn(arg)
+        n += batch
+        elapsed = time.perf_counter() - t0
+        if elapsed >= seconds:
+            return n / elapsed
+
+
+def bench_decode(seconds: float) -> None:
+    packet = frame_packet()
+    assert raw_pass(packet) == len(packet), 'baseline walk does not match the layout'
+    frame = decode_packet(packet, V41)
+    assert isinstance(frame, FrameOfData) and len(frame.labeled_markers) == 20
+    rate(lambda p: decode_packet(p, V41), packet, 0.3)  # warm up
+    decoded = rate(lambda p: decode_packet(p, V41), packet, seconds)
+    baseline = rate(raw_pass, packet, seconds)
+    print(f'decode NatNet 4.1 frame ({len(packet)} bytes, 3 rigid bodies, 20 labeled markers)')
+    print(f'  decode_packet:            {decoded:10,.0f} frames/s  (goal >= {GOAL_FRAMES_S:,})')
+    print(f'  baseline struct walk:     {baseline:10,.0f} frames/s')
+    print(f'  ratio decode / baseline:  {decoded / baseline:10.3f}')
+    print(f'  goal met: {decoded >= GOAL_FRAMES_S}')
+
+
+def _serve(command_port: int, data_port: int, stop: mp.synchronize.Event) -> None:
+    import numpy as np
+
+    from arm_tracking.simulation.motive_server import RigidBodyState, SimulatedMotive
+
+    def source(t_s: float) -> list[RigidBodyState]:
+        out = []
+        for k in range(3):
+            p = np.array([0.1 * k + 0.1 * np.sin(t_s), 1.3, -0.2])
+            q = np.array([0.0, np.sin(0.2 * t_s), 0.0, np.cos(0.2 * t_s)])
+            n = 7 if k < 2 else 6  # 20 markers in all
+            markers = p + 0.03 * np.eye(3)[np.arange(n) % 3] * (1 + np.arange(n))[:, None]
+            out.append(RigidBodyState(k + 1, f'body{k}', p, q, markers_m=markers))
+        return out
+
+    motive = SimulatedMotive(
+        source,
+        rate_hz=360.0,
+        natnet_version=(4, 1),
+        multicast=True,
+        command_port=command_port,
+        data_port=data_port,
+    )
+    with motive:
+        stop.wait()
+
+
+def _cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def _measure(seconds: float) -> tuple[float, float]:
+    cpu0, t0 = _cpu_s(), time.monotonic()
+    time.sleep(seconds)
+    return _cpu_s() - cpu0, time.monotonic() - t0
+
+
+def bench_cpu(seconds: float) -> None:
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from arm_tracking.nodes.natnet_bridge import NatNetBridgeNode
+    from arm_tracking.simulation.motive_server import DEFAULT_MULTICAST_GROUP, _free_udp_port
+
+    command_port, data_port = _free_udp_port('127.0.0.1'), _free_udp_port('127.0.0.1')
+    ctx = mp.get_context('spawn')
+    stop = ctx.Event()
+    server = ctx.Process(target=_serve, args=(command_port, data_port, stop), daemon=True)
+    server.start()
+    try:
+        rclpy.init()
+        params = [
+            Parameter('local_interface', value='127.0.0.1'),
+            Parameter('command_port', value=command_port),
+            Parameter('data_port', value=data_port),
+        ]
+        node = NatNetBridgeNode(parameter_overrides=params)
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        time.sleep(3.0)  # handshake, model definitions, clock sync
+        frames0 = node._client.stats.frames
+        cpu, wall = _measure(seconds)
+        frames = node._client.stats.frames - frames0
+        drops = node._client.stats.dropped_frames
+        node.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((DEFAULT_MULTICAST_GROUP, data_port))
+        sock.setsockopt(
+            socket.IPPROTO_IP,
+            socket.IP_ADD_MEMBERSHIP,
+            socket.inet_aton(DEFAULT_MULTICAST_GROUP) + socket.inet_aton('127.0.0.1'),
+        )
+        sock.settimeout(0.5)
+        received = 0
+        done = threading.Event()
+
+        def receive() -> None:
+            nonlocal received
+            while not done.is_set():
+                try:
+                    sock.recvfrom(65536)
+                    received += 1
+                except TimeoutError:
+                    pass
+
+        receiver = threading.Thread(target=receive, daemon=True)
+        receiver.start()
+        base_cpu, base_wall = _measure(seconds)
+        done.set()
+        receiver.join()
+        sock.close()
+    finally:
+        stop.set()
+        server.join(timeout=5)
+    share = cpu / wall
+    base_share = base_cpu / base_wall
+    print(f'natnet_bridge CPU receiving 360 Hz over {wall:.1f} s (4.1, 3 bodies, 20 markers)')
+    goal = f'(goal <= {100 * GOAL_CPU:.0f} %)'
+    print(f'  bridge node:              {100 * share:6.2f} % of one core  {goal}')
+    print(f'    frames {frames} ({frames / wall:.1f} Hz), frame-number gaps {drops}')
+    base_hz = received / base_wall
+    print(f'  baseline bare recv loop:  {100 * base_share:6.2f} % of one core  ({base_hz:.1f} Hz)')
+    print(f'  ratio bridge / baseline:  {share / max(base_share, 1e-9):6.1f}')
+    print(f'  goal met: {share <= GOAL_CPU}')
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=60.0, help='CPU measuring window')
+    parser.add_argument('--decode-seconds', type=float, default=3.0)
+    parser.add_argument('--skip-cpu', action='store_true')
+    args = parser.parse_args()
+    bench_decode(args.decode_seconds)
+    if not args.skip_cpu:
+        bench_cpu(args.seconds)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
