@@ -428,13 +428,18 @@ class Demo:
 def _fast_executor(context: Any) -> Any:
     """rclpy's C++ events executor where available (Jazzy and later): far less Python work per
     message than the wait-set executors, which matters with ~1500 messages/s in one process."""
+    from rclpy.executors import SingleThreadedExecutor
+
     try:
         from rclpy.experimental.events_executor import EventsExecutor
     except ImportError:
-        from rclpy.executors import SingleThreadedExecutor
-
         return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
+    # It enables faulthandler on sys.stderr, which needs a real file (not so under pytest).
+    real_stderr = sys.__stderr__
+    if real_stderr is None:
+        return SingleThreadedExecutor(context=context)
+    with contextlib.redirect_stderr(real_stderr):
+        return EventsExecutor(context=context)
 
 
 def _close(node: Any) -> None:
