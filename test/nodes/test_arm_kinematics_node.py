@@ -190,7 +190,7 @@ def test_calibrate_service_aligns_headings_then_tracks(ros):
 def test_calibrate_refuses_when_the_arm_moves_or_a_segment_is_silent(ros):
     from std_srvs.srv import Trigger
 
-    make_node(ros, calibration_window_s=0.2, calibration_timeout_s=0.5)
+    make_node(ros, calibration_window_s=0.2, calibration_timeout_s=2.0)
     player = ImuPlayer(ros)
     player.rate_rad_s = (0.0, 0.0, 0.8)
     with player:

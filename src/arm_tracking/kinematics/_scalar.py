@@ -20,7 +20,7 @@ _MIN_NORM = 1e-9
 
 def normalize(q: Sequence[float], name: str) -> Quat:
     """Unit quaternion (quaternion.normalize); ValueError naming ``name`` on zero or NaN."""
-    x, y, z, w = (float(c) for c in q)
+    x, y, z, w = q
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not (n >= _MIN_NORM and math.isfinite(n)):
         raise ValueError(f'{name}: quaternion {[x, y, z, w]} has zero norm or NaN components')

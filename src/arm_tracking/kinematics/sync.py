@@ -11,11 +11,14 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 
-@dataclass(frozen=True)
-class Sample:
-    """One IMU sample: measurement time (ns), orientation x, y, z, w, angular rate (rad/s)."""
+class Sample(NamedTuple):
+    """One IMU sample: measurement time (ns), orientation x, y, z, w, angular rate (rad/s).
+
+    A NamedTuple: the node creates hundreds per second and a tuple is the cheapest record.
+    """
 
     stamp_ns: int
     orientation_xyzw: Sequence[float]

@@ -49,13 +49,17 @@ class ArmState:
     links: tuple[Link, ...]  # TF_CHAIN order
 
 
+def unit_orientation(q: Sequence[float]) -> sc.Quat | None:
+    """``q`` (x, y, z, w) normalised, or None when it cannot be a rotation (zero, NaN, inf)."""
+    try:
+        return sc.normalize(q, 'orientation')
+    except (ValueError, TypeError):
+        return None
+
+
 def valid_orientation(q: Sequence[float]) -> bool:
     """Whether ``q`` (x, y, z, w) can be a rotation: finite and not (near) zero."""
-    try:
-        sc.normalize(q, 'orientation')
-    except ValueError:
-        return False
-    return True
+    return unit_orientation(q) is not None
 
 
 class ArmTracker:
@@ -98,11 +102,22 @@ class ArmTracker:
             (*SEGMENTS, TORSO) if calibration.has_torso else SEGMENTS
         )
 
-    def segment_orientations(self, sensor: Mapping[str, Sequence[float]]) -> dict[str, sc.Quat]:
-        """Segment orientations in arm_base (Calibration.segment_orientations on one sample)."""
+    def segment_orientations(
+        self, sensor: Mapping[str, Sequence[float]], normalized: bool = False
+    ) -> dict[str, sc.Quat]:
+        """Segment orientations in arm_base (Calibration.segment_orientations on one sample).
+
+        ``normalized``: the caller already passed every orientation through
+        :func:`unit_orientation` (the node does, on arrival), so it is not normalised again.
+        """
         out: dict[str, sc.Quat] = {}
         for name in self.needed_segments:
-            q = sc.normalize(sensor[name], f'sensor orientation {name!r}')
+            raw = sensor[name]
+            q: sc.Quat = (
+                (raw[0], raw[1], raw[2], raw[3])
+                if normalized
+                else sc.normalize(raw, f'sensor orientation {name!r}')
+            )
             corr = self._corrections.get(name)
             out[name] = q if corr is None else sc.mul(sc.mul(corr[0], q), corr[1])
         if TORSO in out:
@@ -125,9 +140,9 @@ class ArmTracker:
         fo = sc.mul(up, sc.mul(q[3], q[4]))
         return {'upper_arm': up, 'forearm': fo, 'hand': sc.mul(fo, sc.mul(q[5], q[6]))}
 
-    def process(self, sensor: Mapping[str, Sequence[float]]) -> ArmState:
+    def process(self, sensor: Mapping[str, Sequence[float]], normalized: bool = False) -> ArmState:
         """Calibrate, decompose and chain one sample set. ValueError on a bad quaternion."""
-        seg = self.segment_orientations(sensor)
+        seg = self.segment_orientations(sensor, normalized)
         theta = self.joint_angles(seg)
         if self.mode == 'constrained':
             seg = self.orientations_from_angles(theta)

@@ -37,7 +37,7 @@ from arm_tracking.kinematics import JOINT_NAMES, JOINTS, SEGMENTS, ArmModel, Cal
 from arm_tracking.kinematics.calibration import TORSO, CalibrationError
 from arm_tracking.kinematics.npose import NposeRecorder
 from arm_tracking.kinematics.sync import Sample, SampleSet, SampleSynchronizer
-from arm_tracking.kinematics.tracker import JOINT_SEGMENT, ArmState, ArmTracker, valid_orientation
+from arm_tracking.kinematics.tracker import JOINT_SEGMENT, ArmState, ArmTracker, unit_orientation
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
 from arm_tracking.nodes._params import Param, declare_parameters
 from arm_tracking.nodes._runtime import run_node
@@ -186,9 +186,9 @@ class ArmKinematicsNode(Node):
         """
         start = time.perf_counter()
         o = msg.orientation
-        orientation = (o.x, o.y, o.z, o.w)
         self._received[segment] += 1
-        if msg.orientation_covariance[0] == -1.0 or not valid_orientation(orientation):
+        orientation = unit_orientation((o.x, o.y, o.z, o.w))
+        if orientation is None or msg.orientation_covariance[0] == -1.0:
             self._invalid[segment] += 1
             return None
         w = msg.angular_velocity
@@ -196,9 +196,11 @@ class ArmKinematicsNode(Node):
         sample_set = self._sync.add(segment, sample)
         if sample_set is None:
             return None
-        self._record(sample_set)
+        if self._recorder is not None:
+            self._record(sample_set)
         state = self._tracker.process(
-            {s: sample.orientation_xyzw for s, sample in sample_set.samples.items()}
+            {s: sample.orientation_xyzw for s, sample in sample_set.samples.items()},
+            normalized=True,
         )
         self._processing_s.append(time.perf_counter() - start)
         return state, sample_set.stamp_ns
