@@ -228,6 +228,11 @@ def bench_cpu(seconds: float) -> None:
     goal = f'(goal <= {100 * GOAL_CPU:.0f} %)'
     print(f'  bridge node:              {100 * share:6.2f} % of one core  {goal}')
     print(f'    frames {frames} ({frames / wall:.1f} Hz), frame-number gaps {drops}')
+    per_frame_us = 1e6 * cpu / max(frames, 1)
+    print(
+        f'    {per_frame_us:.0f} us CPU per frame received -> '
+        f'{100 * per_frame_us * 360 / 1e6:.2f} % of one core at exactly 360 Hz'
+    )
     base_hz = received / base_wall
     print(f'  baseline bare recv loop:  {100 * base_share:6.2f} % of one core  ({base_hz:.1f} Hz)')
     print(f'  ratio bridge / baseline:  {share / max(base_share, 1e-9):6.1f}')

@@ -167,7 +167,7 @@ def test_selected_bodies_renamed_and_z_up_passed_through(ros, motives):
     assert (last.pose.position.y, last.pose.position.z) == pytest.approx((1.2, 0.0), abs=1e-6)
     time.sleep(0.2)
     assert hand.messages == []  # not selected
-    assert sorted(node._body_outputs) == ['shoulder']
+    assert sorted(node._pose_pubs) == ['shoulder']
 
 
 def test_motive_restart_recovered_within_two_seconds(ros, motives):

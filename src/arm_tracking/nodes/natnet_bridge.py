@@ -27,18 +27,20 @@ import time
 from typing import Any
 
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from arm_tracking.natnet.bridge import AxisConverter, NameTable, RateMeter, parse_selection
 from arm_tracking.natnet.client import ClientConfig, NatNetClient, ReceivedFrame
 from arm_tracking.natnet.model import ModelDefinitions
+from arm_tracking.natnet.ros_cdr import PoseStampedEncoder, TFMessageEncoder
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
 from arm_tracking.nodes._params import Param, ParameterError, declare_parameters
 from arm_tracking.nodes._runtime import run_node
-from arm_tracking.nodes._tf import transform_broadcaster
+from arm_tracking.nodes._tf import TF_QOS
 
 PARAMETERS: tuple[Param, ...] = (
     Param('server_address', '127.0.0.1', 'IPv4 address of the Motive (NatNet server) host'),
@@ -142,13 +144,19 @@ class NatNetBridgeNode(Node):
         self._frame_id: str = p['frame_id']
         self._publish_markers: bool = p['publish_markers']
         self._publish_tf: bool = p['publish_tf']
-        self._body_outputs: dict[str, tuple[Any, PoseStamped, TransformStamped]] = {}
+        self._pose_pubs: dict[str, Any] = {}
+        # poses and TF go out as CDR bytes (natnet.ros_cdr): 4x cheaper than rclpy messages
+        self._pose_cdr = PoseStampedEncoder(self._frame_id)
+        self._tf_cdr = TFMessageEncoder(self._frame_id)
         self._marker_cache: dict[int, Marker] = {}
         rate = p['marker_rate_hz']
         self._marker_period_s = 1.0 / rate if rate > 0 else 0.0
         self._last_markers_mono = -1e9
         self._marker_pub = self.create_publisher(MarkerArray, '/optitrack/markers', POSE_QOS)
-        self._tf = transform_broadcaster(self) if self._publish_tf else None
+        # the same publisher tf2_ros.TransformBroadcaster creates (/tf, tf2 QoS), fed bytes
+        self._tf_pub = (
+            self.create_publisher(TFMessage, '/tf', TF_QOS) if self._publish_tf else None
+        )
         self._rate = RateMeter()
         self._invalid_bodies = 0
         self._frames_without_models = 0
@@ -195,22 +203,14 @@ class NatNetBridgeNode(Node):
             f'{sorted(self._names.by_id.values())}'
         )
 
-    def _outputs(self, name: str) -> tuple[Any, PoseStamped, TransformStamped]:
-        """Publisher and reusable messages of one body (building messages costs more than
-        filling them: rclpy messages are heavy Python objects)."""
-        out = self._body_outputs.get(name)
-        if out is None:
+    def _pose_pub(self, name: str) -> Any:
+        pub = self._pose_pubs.get(name)
+        if pub is None:
             pub = self.create_publisher(
                 PoseStamped, f'/optitrack/rigid_bodies/{name}/pose', POSE_QOS
             )
-            pose = PoseStamped()
-            pose.header.frame_id = self._frame_id
-            tf = TransformStamped()
-            tf.header.frame_id = self._frame_id
-            tf.child_frame_id = f'{self._frame_id}/{name}'
-            out = (pub, pose, tf)
-            self._body_outputs[name] = out
-        return out
+            self._pose_pubs[name] = pub
+        return pub
 
     def _on_frame(self, received: ReceivedFrame) -> None:
         mono = time.monotonic()
@@ -220,7 +220,6 @@ class NatNetBridgeNode(Node):
             self._frames_without_models += 1
             return
         ns = received.stamp_ns if received.stamp_ns is not None else received.received_ns
-        stamp = _stamp(ns)
         transforms = []
         for body in received.frame.rigid_bodies:
             name = self._names.name_of(body)
@@ -229,29 +228,19 @@ class NatNetBridgeNode(Node):
             if not body.tracking_valid:
                 self._invalid_bodies += 1
                 continue
-            x, y, z = self._axes.position(body.position)
-            qx, qy, qz, qw = self._axes.orientation(body.orientation_xyzw)
-            pub, msg, tf = self._outputs(name)
-            msg.header.stamp = stamp
-            pos, rot = msg.pose.position, msg.pose.orientation
-            pos.x, pos.y, pos.z = x, y, z
-            rot.x, rot.y, rot.z, rot.w = qx, qy, qz, qw
-            pub.publish(msg)
-            if self._tf is not None:
-                tf.header.stamp = stamp
-                tr, tq = tf.transform.translation, tf.transform.rotation
-                tr.x, tr.y, tr.z = x, y, z
-                tq.x, tq.y, tq.z, tq.w = qx, qy, qz, qw
-                transforms.append(tf)
-        if transforms and self._tf is not None:
-            self._tf.sendTransform(transforms)
+            position = self._axes.position(body.position)
+            orientation = self._axes.orientation(body.orientation_xyzw)
+            self._pose_pub(name).publish(self._pose_cdr.encode(ns, position, orientation))
+            transforms.append((f'{self._frame_id}/{name}', position, orientation))
+        if transforms and self._tf_pub is not None:
+            self._tf_pub.publish(self._tf_cdr.encode(ns, transforms))
         if (
             self._publish_markers
             and received.frame.labeled_markers
             and mono - self._last_markers_mono >= self._marker_period_s
         ):
             self._last_markers_mono = mono
-            self._marker_pub.publish(self._markers(received, stamp))
+            self._marker_pub.publish(self._markers(received, _stamp(ns)))
 
     def _markers(self, received: ReceivedFrame, stamp: Time) -> MarkerArray:
         array = MarkerArray()
@@ -294,7 +283,7 @@ class NatNetBridgeNode(Node):
             'foreign_packets': s.foreign_packets,
             'invalid_bodies': self._invalid_bodies,
             'frames_without_models': self._frames_without_models,
-            'published_bodies': ','.join(sorted(self._body_outputs)),
+            'published_bodies': ','.join(sorted(self._pose_pubs)),
         }
         if lat is not None:
             values['system_latency_ms'] = f'{lat.system_s * 1e3:.2f}'
