@@ -161,3 +161,35 @@ def test_natnet_2_server_without_clock_gives_no_stamp():
     assert frames[-1].frame.rigid_bodies[0].position == pytest.approx(
         tuple(source(frames[-1].frame.timestamp)[0].position_m), abs=1e-6
     )
+
+
+def test_models_changed_flag_brings_new_model_definitions():
+    def growing(t_s: float) -> list[RigidBodyState]:
+        q = np.array([0.0, 0.0, 0.0, 1.0])
+        bodies = [RigidBodyState(1, 'upper_arm', np.array([0.0, 1.0, 0.0]), q)]
+        if t_s > 0.4:  # someone creates a rigid body in Motive mid-stream
+            bodies.append(RigidBodyState(5, 'hand', np.array([0.0, 0.5, 0.0]), q))
+        return bodies
+
+    motive = SimulatedMotive(growing, rate_hz=240.0, natnet_version=(4, 1), multicast=True)
+    seen: list[ReceivedFrame] = []
+    client = NatNetClient(
+        ClientConfig(
+            local_address='127.0.0.1',
+            command_port=motive.command_port,
+            data_port=motive.data_port,
+        ),
+        seen.append,
+    )
+    with motive:
+        client.open()
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:
+            client.poll(0.02)
+            if client.models is not None and len(client.models.rigid_bodies) == 2:
+                break
+        client.close()
+    assert client.models is not None
+    assert [d.name for d in client.models.rigid_bodies] == ['upper_arm', 'hand']
+    assert client.stats.model_requests >= 2
+    assert any(f.frame.tracked_models_changed for f in seen)
