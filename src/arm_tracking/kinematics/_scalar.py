@@ -20,7 +20,8 @@ _MIN_NORM = 1e-9
 
 def normalize(q: Sequence[float], name: str) -> Quat:
     """Unit quaternion (quaternion.normalize); ValueError naming ``name`` on zero or NaN."""
-    x, y, z, w = q
+    # float(): numpy scalars would make every later operation ~10x slower.
+    x, y, z, w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not (n >= _MIN_NORM and math.isfinite(n)):
         raise ValueError(f'{name}: quaternion {[x, y, z, w]} has zero norm or NaN components')
@@ -50,6 +51,27 @@ def axis_angle(axis: Vec, angle_rad: float) -> Quat:
     return (axis[0] * s, axis[1] * s, axis[2] * s, math.cos(0.5 * angle_rad))
 
 
+def mul_axis(a: Quat, k: int, s: float, c: float) -> Quat:
+    """a ⊗ (s e_k, c) for a rotation about coordinate axis k (_soa.mul_axis)."""
+    ax, ay, az, aw = a
+    if k == 0:
+        return (aw * s + ax * c, ay * c + az * s, az * c - ay * s, aw * c - ax * s)
+    if k == 1:
+        return (ax * c - az * s, aw * s + ay * c, ax * s + az * c, aw * c - ay * s)
+    return (ax * c + ay * s, ay * c - ax * s, aw * s + az * c, aw * c - az * s)
+
+
+def sandwich(m: Sequence[float], q: Quat) -> Quat:
+    """M q for a row-major 4 × 4 ``m`` from _soa.sandwich_matrix (left ⊗ q ⊗ right)."""
+    x, y, z, w = q
+    return (
+        m[0] * x + m[1] * y + m[2] * z + m[3] * w,
+        m[4] * x + m[5] * y + m[6] * z + m[7] * w,
+        m[8] * x + m[9] * y + m[10] * z + m[11] * w,
+        m[12] * x + m[13] * y + m[14] * z + m[15] * w,
+    )
+
+
 def down_vector(q: Quat, length_m: float) -> Vec:
     """R(q) (0, 0, −L) (positions._down_vector)."""
     x, y, z, w = q
@@ -60,19 +82,22 @@ def down_vector(q: Quat, length_m: float) -> Vec:
     )
 
 
-def three_axis_angles(
-    q: Quat, axes: tuple[Vec, Vec, Vec], det: float, gimbal_cos: float
-) -> tuple[float, float, float]:
+#: A decomposition about signed coordinate axes a_i = s_i e_(k_i): (k1, k2, k3, f1, f2, f3, d)
+#: with f_i = d s_i and d = det [a1 a2 a3] (angles.three_axis_angles).
+AxisSpec = tuple[int, int, int, float, float, float, float]
+
+
+def three_axis_angles(q: Quat, spec: AxisSpec, gimbal_cos: float) -> tuple[float, float, float]:
     """θ₁, θ₂, θ₃ of exp(â₁θ₁) exp(â₂θ₂) exp(â₃θ₃) (angles.three_axis_angles, same gimbal rule)."""
-    ux, uy, uz, w = q
-    a1, a2, a3 = axes
-    x = det * (ux * a1[0] + uy * a1[1] + uz * a1[2])
-    y = det * (ux * a2[0] + uy * a2[1] + uz * a2[2])
-    z = det * (ux * a3[0] + uy * a3[1] + uz * a3[2])
+    k1, k2, k3, f1, f2, f3, det = spec
+    x = f1 * q[k1]
+    y = f2 * q[k2]
+    z = f3 * q[k3]
+    w = q[3]
     sin_b = 2.0 * (x * z + y * w)
     minus_r12 = 2.0 * (x * w - y * z)
     r22 = 1.0 - 2.0 * (x * x + y * y)
-    cos_b = math.hypot(minus_r12, r22)
+    cos_b = math.sqrt(minus_r12 * minus_r12 + r22 * r22)
     beta = math.atan2(sin_b, cos_b)
     if cos_b < gimbal_cos:
         s = 1.0 if sin_b > 0.0 else -1.0 if sin_b < 0.0 else 0.0

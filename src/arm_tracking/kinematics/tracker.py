@@ -7,15 +7,18 @@ The same results as :meth:`Calibration.segment_orientations`, :func:`joint_angle
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from arm_tracking.geometry import quaternion as quat
 from arm_tracking.kinematics import _scalar as sc
+from arm_tracking.kinematics import _soa
 from arm_tracking.kinematics.angles import GIMBAL_COS
 from arm_tracking.kinematics.calibration import TORSO, Calibration
-from arm_tracking.kinematics.model import JOINTS, POSITION_KEYS, SEGMENTS, ArmModel
+from arm_tracking.kinematics.model import JOINTS, SEGMENTS, ArmModel
 from arm_tracking.kinematics.positions import MODES
 
 #: TF frames published by the node, parent → child, and the segment each child frame moves with.
@@ -29,8 +32,7 @@ TF_CHAIN: tuple[tuple[str, str, str], ...] = (
 JOINT_SEGMENT: dict[str, str] = {'shoulder': 'upper_arm', 'elbow': 'forearm', 'wrist': 'hand'}
 
 
-@dataclass(frozen=True)
-class Link:
+class Link(NamedTuple):
     """One TF transform: the child frame in the parent frame."""
 
     parent: str
@@ -39,8 +41,7 @@ class Link:
     rotation_xyzw: sc.Quat
 
 
-@dataclass(frozen=True)
-class ArmState:
+class ArmState(NamedTuple):
     """The tracked arm at one instant: everything the node publishes, in arm_base."""
 
     segment_orientations: dict[str, sc.Quat]  # as used for positions (projected if constrained)
@@ -62,6 +63,13 @@ def valid_orientation(q: Sequence[float]) -> bool:
     return unit_orientation(q) is not None
 
 
+def _axis_spec(axes: Sequence[Sequence[float]]) -> sc.AxisSpec:
+    basis = [_soa.basis_axis(a) for a in axes]
+    d = float(np.linalg.det(np.array(axes, dtype=np.float64).T))
+    (k1, s1), (k2, s2), (k3, s3) = basis
+    return (k1, k2, k3, d * s1, d * s2, d * s3, d)
+
+
 class ArmTracker:
     """Turns one set of sensor orientations (x, y, z, w per segment) into an :class:`ArmState`."""
 
@@ -72,17 +80,13 @@ class ArmTracker:
             raise ValueError(f"mode {mode!r} is invalid, expected 'direct' or 'constrained'")
         self.model = model
         self.mode = mode
-        axes = [tuple(float(c) for c in a) for a in model.joint_axes]
-        dropped = [tuple(float(c) for c in a) for a in model.dropped_axes]
-        self._axes: list[sc.Vec] = [(a[0], a[1], a[2]) for a in axes]
-        d = [(a[0], a[1], a[2]) for a in dropped]
-        self._shoulder = (self._axes[0], self._axes[1], self._axes[2])
-        self._elbow = (self._axes[3], d[0], self._axes[4])
-        self._wrist = (self._axes[5], self._axes[6], d[1])
-        self._dets = tuple(
-            float(np.linalg.det(np.array(s).T)) for s in (self._shoulder, self._elbow, self._wrist)
-        )
-        self._lengths = model.segment_lengths_m
+        axes = model.joint_axes.tolist()
+        dropped = model.dropped_axes.tolist()
+        self._shoulder = _axis_spec(axes[0:3])
+        self._elbow = _axis_spec([axes[3], dropped[0], axes[4]])
+        self._wrist = _axis_spec([axes[5], axes[6], dropped[1]])
+        self._joint_basis = [_soa.basis_axis(a) for a in axes]
+        self._lengths = tuple(float(v) for v in model.segment_lengths_m)
         self.calibration = calibration if calibration is not None else Calibration.identity()
 
     @property
@@ -92,12 +96,14 @@ class ArmTracker:
     @calibration.setter
     def calibration(self, calibration: Calibration) -> None:
         self._calibration = calibration
-        corrections: dict[str, tuple[sc.Quat, sc.Quat]] = {}
-        for name, c in calibration.segments.items():
-            h = sc.normalize(c.heading.tolist(), f'{name} heading')
-            m = sc.normalize(c.mounting.tolist(), f'{name} mounting')
-            corrections[name] = (sc.conj(h), sc.conj(m))
-        self._corrections = corrections
+        self._sandwiches: dict[str, tuple[float, ...]] = {
+            name: tuple(
+                _soa.sandwich_matrix(quat.conjugate(c.heading), quat.conjugate(c.mounting))
+                .ravel()
+                .tolist()
+            )
+            for name, c in calibration.segments.items()
+        }
         self.needed_segments: tuple[str, ...] = (
             (*SEGMENTS, TORSO) if calibration.has_torso else SEGMENTS
         )
@@ -118,44 +124,61 @@ class ArmTracker:
                 if normalized
                 else sc.normalize(raw, f'sensor orientation {name!r}')
             )
-            corr = self._corrections.get(name)
-            out[name] = q if corr is None else sc.mul(sc.mul(corr[0], q), corr[1])
+            m = self._sandwiches.get(name)
+            out[name] = q if m is None else sc.sandwich(m, q)
         if TORSO in out:
             torso_inv = sc.conj(out.pop(TORSO))
             out = {s: sc.mul(torso_inv, q) for s, q in out.items()}
         return out
 
+    def _angles(self, seg: Mapping[str, sc.Quat]) -> tuple[tuple[float, ...], sc.Quat, sc.Quat]:
+        up, fo, ha = seg['upper_arm'], seg['forearm'], seg['hand']
+        rel_elbow = sc.mul(sc.conj(up), fo)
+        rel_wrist = sc.mul(sc.conj(fo), ha)
+        s = sc.three_axis_angles(up, self._shoulder, GIMBAL_COS)
+        e = sc.three_axis_angles(rel_elbow, self._elbow, GIMBAL_COS)
+        w = sc.three_axis_angles(rel_wrist, self._wrist, GIMBAL_COS)
+        return (s[0], s[1], s[2], e[0], e[2], w[0], w[1]), rel_elbow, rel_wrist
+
     def joint_angles(self, seg: Mapping[str, sc.Quat]) -> tuple[float, ...]:
         """The 7 joint angles (joint_angles on one sample)."""
-        up, fo, ha = seg['upper_arm'], seg['forearm'], seg['hand']
-        s = sc.three_axis_angles(up, self._shoulder, self._dets[0], GIMBAL_COS)
-        e = sc.three_axis_angles(sc.mul(sc.conj(up), fo), self._elbow, self._dets[1], GIMBAL_COS)
-        w = sc.three_axis_angles(sc.mul(sc.conj(fo), ha), self._wrist, self._dets[2], GIMBAL_COS)
-        return (s[0], s[1], s[2], e[0], e[2], w[0], w[1])
+        return self._angles(seg)[0]
+
+    def _from_angles(self, theta: Sequence[float]) -> tuple[sc.Quat, sc.Quat, sc.Quat]:
+        """Upper arm orientation and the elbow and wrist rotations for joint angles."""
+        rots: list[sc.Quat] = []
+        for (k, sign), t in zip(self._joint_basis, theta, strict=True):
+            half = 0.5 * t
+            rots.append(sc.mul_axis(sc.IDENTITY, k, sign * math.sin(half), math.cos(half)))
+        up = rots[0]
+        for j in (1, 2):
+            up = sc.mul(up, rots[j])
+        return up, sc.mul(rots[3], rots[4]), sc.mul(rots[5], rots[6])
 
     def orientations_from_angles(self, theta: Sequence[float]) -> dict[str, sc.Quat]:
         """segment_orientations_from_angles on one sample."""
-        q = [sc.axis_angle(a, t) for a, t in zip(self._axes, theta, strict=True)]
-        up = sc.mul(sc.mul(q[0], q[1]), q[2])
-        fo = sc.mul(up, sc.mul(q[3], q[4]))
-        return {'upper_arm': up, 'forearm': fo, 'hand': sc.mul(fo, sc.mul(q[5], q[6]))}
+        up, rel_elbow, rel_wrist = self._from_angles(theta)
+        fo = sc.mul(up, rel_elbow)
+        return {'upper_arm': up, 'forearm': fo, 'hand': sc.mul(fo, rel_wrist)}
 
     def process(self, sensor: Mapping[str, Sequence[float]], normalized: bool = False) -> ArmState:
         """Calibrate, decompose and chain one sample set. ValueError on a bad quaternion."""
         seg = self.segment_orientations(sensor, normalized)
-        theta = self.joint_angles(seg)
+        theta, rel_elbow, rel_wrist = self._angles(seg)
         if self.mode == 'constrained':
-            seg = self.orientations_from_angles(theta)
-        lu, lf, lh = self._lengths
-        elbow = sc.down_vector(seg['upper_arm'], lu)
-        wrist = sc.add(elbow, sc.down_vector(seg['forearm'], lf))
-        tip = sc.add(wrist, sc.down_vector(seg['hand'], lh))
-        positions = dict(zip(POSITION_KEYS, ((0.0, 0.0, 0.0), elbow, wrist, tip), strict=True))
+            up, rel_elbow, rel_wrist = self._from_angles(theta)
+            fo = sc.mul(up, rel_elbow)
+            seg = {'upper_arm': up, 'forearm': fo, 'hand': sc.mul(fo, rel_wrist)}
         up, fo, ha = seg['upper_arm'], seg['forearm'], seg['hand']
+        lu, lf, lh = self._lengths
+        elbow = sc.down_vector(up, lu)
+        wrist = sc.add(elbow, sc.down_vector(fo, lf))
+        tip = sc.add(wrist, sc.down_vector(ha, lh))
+        positions = {'shoulder': (0.0, 0.0, 0.0), 'elbow': elbow, 'wrist': wrist, 'hand_tip': tip}
         links = (
             Link('arm_base', 'shoulder', (0.0, 0.0, 0.0), up),
-            Link('shoulder', 'elbow', (0.0, 0.0, -lu), sc.mul(sc.conj(up), fo)),
-            Link('elbow', 'wrist', (0.0, 0.0, -lf), sc.mul(sc.conj(fo), ha)),
+            Link('shoulder', 'elbow', (0.0, 0.0, -lu), rel_elbow),
+            Link('elbow', 'wrist', (0.0, 0.0, -lf), rel_wrist),
             Link('wrist', 'hand_tip', (0.0, 0.0, -lh), sc.IDENTITY),
         )
         return ArmState(seg, theta, positions, links)
