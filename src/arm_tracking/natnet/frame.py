@@ -27,7 +27,7 @@ The 4.1+ section byte counts are checked: the items must occupy exactly the stat
 from __future__ import annotations
 
 import struct
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import NamedTuple, NoReturn
 
 from arm_tracking.natnet.wire import F32, I32, VEC3, Quat, Reader, Vec3, Version, Writer
@@ -244,6 +244,7 @@ def _layout(version: Version) -> _Layout:
 
 
 _new = tuple.__new__
+_new_labeled_marker = partial(_new, LabeledMarker)  # C-level construction, no Python frame
 _NO_MARKERS: tuple[tuple[RigidBodyMarker, ...]] = ((),)
 _COUNT_AND_SIZE = struct.Struct('<ii')
 
@@ -431,7 +432,7 @@ def decode_frame(r: Reader, version: Version) -> FrameOfData:
         size = lm.size * n
         block = memoryview(data)[o : o + size]
         if lay.lm_residual:
-            labeled = tuple([_new(LabeledMarker, t) for t in lm.iter_unpack(block)])
+            labeled = tuple(map(_new_labeled_marker, lm.iter_unpack(block)))
         else:
             pad = (0.0,) if lay.lm_params else (0, 0.0)
             labeled = tuple([_new(LabeledMarker, t + pad) for t in lm.iter_unpack(block)])
