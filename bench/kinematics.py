@@ -144,34 +144,47 @@ def node(sets: int) -> None:
                 )
                 row.append((s, msg))
             messages.append(row)
-        processing, publishing = [], []
+        # Wall time and this thread's CPU time (the CPU clock excludes the time the shared
+        # machine gives to other processes, which otherwise dominates the p99).
+        wall: dict[str, list[float]] = {'ingest': [], 'publish': []}
+        cpu: dict[str, list[float]] = {'ingest': [], 'publish': []}
         for row in messages:
-            start = time.perf_counter()
+            w0, c0 = time.perf_counter(), time.thread_time()
             result = None
             for s, msg in row:
                 result = node_.ingest(s, msg) or result
-            mid = time.perf_counter()
+            w1, c1 = time.perf_counter(), time.thread_time()
             assert result is not None, 'every message triple must complete a sample set'
             node_.publish(*result)
-            end = time.perf_counter()
-            processing.append(mid - start)
-            publishing.append(end - mid)
+            w2, c2 = time.perf_counter(), time.thread_time()
+            wall['ingest'].append(w1 - w0)
+            wall['publish'].append(w2 - w1)
+            cpu['ingest'].append(c1 - c0)
+            cpu['publish'].append(c2 - c1)
         node_.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
-    p = np.percentile(np.array(processing[100:]) * 1e6, [50, 99])
-    q = np.percentile(np.array(publishing[100:]) * 1e6, [50, 99])
+
+    def pct(values: list[float]) -> np.ndarray:
+        return np.percentile(np.array(values[100:]) * 1e6, [50, 99])
+
     print(f'node, {sets:,} sample sets (3 Imu messages each; first 100 excluded as warm-up)')
+    for clock, data in (('wall', wall), ('thread CPU', cpu)):
+        p, q = pct(data['ingest']), pct(data['publish'])
+        print(
+            f'  {clock:>10}: ingest (check, sync, calibrate, angles, positions) '
+            f'p50 {p[0]:7.1f} us  p99 {p[1]:7.1f} us'
+        )
+        print(
+            f'  {clock:>10}: publish (TF, joint_states, 3 poses, markers; DDS)   '
+            f'p50 {q[0]:7.1f} us  p99 {q[1]:7.1f} us   ingest/publish p99 x{p[1] / q[1]:.2f}'
+        )
+    p_wall, p_cpu = pct(wall['ingest'])[1], pct(cpu['ingest'])[1]
     print(
-        f'  ingest (check, sync, calibrate, angles, positions)  p50 {p[0]:7.1f} us  '
-        f'p99 {p[1]:7.1f} us'
+        f'  100 us p99 goal: wall {"met" if p_wall <= 100 else "MISSED"} ({p_wall:.0f} us), '
+        f'CPU {"met" if p_cpu <= 100 else "MISSED"} ({p_cpu:.0f} us); '
+        f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs'
     )
-    print(
-        f'  publish (TF, joint_states, 3 poses, markers) DDS    p50 {q[0]:7.1f} us  '
-        f'p99 {q[1]:7.1f} us'
-    )
-    verdict = 'meets' if p[1] <= 100.0 else 'MISSES'
-    print(f'  processing p99 is x{p[1] / q[1]:.2f} of the publish p99; {verdict} the 100 us goal')
 
 
 def main() -> None:

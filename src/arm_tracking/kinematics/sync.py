@@ -25,8 +25,7 @@ class Sample(NamedTuple):
     angular_rate_rad_s: Sequence[float] = (0.0, 0.0, 0.0)
 
 
-@dataclass(frozen=True)
-class SampleSet:
+class SampleSet(NamedTuple):
     """Time-aligned samples of every segment; ``stamp_ns`` is the newest sample's stamp."""
 
     stamp_ns: int
@@ -83,29 +82,35 @@ class SampleSynchronizer:
 
     def _match(self, segment: str, sample: Sample) -> SampleSet | None:
         t = sample.stamp_ns
+        tol = self.tolerance_ns
+        lo = hi = t
         chosen: dict[str, Sample] = {segment: sample}
-        for other in self.segments:
+        for other, buf in self._buffers.items():
             if other == segment:
                 continue
             best = None
-            for s in self._buffers[other]:
-                if abs(s.stamp_ns - t) <= self.tolerance_ns and (
-                    best is None or abs(s.stamp_ns - t) < abs(best.stamp_ns - t)
-                ):
-                    best = s
+            best_gap = tol + 1
+            for s in buf:  # a handful of samples: the stream rates are similar
+                gap = s.stamp_ns - t
+                if gap < 0:
+                    gap = -gap
+                if gap < best_gap:
+                    best, best_gap = s, gap
             if best is None:
                 return None
             chosen[other] = best
-        stamps = [s.stamp_ns for s in chosen.values()]
-        if max(stamps) - min(stamps) > self.tolerance_ns:
+            lo = min(lo, best.stamp_ns)
+            hi = max(hi, best.stamp_ns)
+        if hi - lo > tol:
             return None
+        skipped = self.counters.skipped
         for name, used in chosen.items():
             buf = self._buffers[name]
             while buf and buf[0].stamp_ns <= used.stamp_ns:
                 if buf.popleft() is not used:
-                    self.counters.skipped[name] += 1
+                    skipped[name] += 1
         self.counters.sets += 1
-        return SampleSet(max(stamps), chosen)
+        return SampleSet(hi, chosen)
 
     def reset(self) -> None:
         """Forget buffered samples (counters are kept)."""
