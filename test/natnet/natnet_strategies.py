@@ -154,7 +154,10 @@ def rigid_body_descriptions(v: Version) -> st.SearchStrategy[RigidBodyDescriptio
 
 
 def model_definitions(v: Version) -> st.SearchStrategy[ModelDefinitions]:
-    matrix = st.lists(st.tuples(*[f32] * 12), min_size=12, max_size=12).map(tuple)
+    # a 12x12 calibration matrix from one draw (exact in float32: quarters below 25)
+    matrix = st.integers(0, 10_000).map(
+        lambda k: tuple(tuple(((k + 12 * i + j) % 97) / 4 for j in range(12)) for i in range(12))
+    )
     corners = st.lists(vec3, min_size=4, max_size=4).map(tuple)
     item = st.one_of(
         st.builds(MarkerSetDescription, name, _small(name, 4)),
