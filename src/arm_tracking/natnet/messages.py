@@ -238,11 +238,13 @@ def _text(r: Reader, what: str) -> str:
     return text
 
 
-def decode_packet(data: bytes, version: Version | None = None) -> Message:
+def decode_packet(data: bytes, version: Version | tuple[int, ...] | None = None) -> Message:
     """Decode one NatNet datagram. ``version`` (the server's NatNet version, from its server
     info) is required for frames and model definitions. Raises only :class:`NatNetError`."""
     if not isinstance(data, bytes):
         data = bytes(data)
+    if version is not None and type(version) is not Version:
+        version = Version.parse(version)  # a plain tuple such as (4, 1)
     if len(data) < 4:
         raise NatNetError(
             f'datagram of {len(data)} bytes is shorter than the 4-byte header', offset=0
@@ -373,8 +375,10 @@ def _ipv4(text: str) -> bytes:
     return octets
 
 
-def encode_packet(msg: Message, version: Version | None = None) -> bytes:
+def encode_packet(msg: Message, version: Version | tuple[int, ...] | None = None) -> bytes:
     """The datagram for ``msg`` (header included). Raises only :class:`NatNetError`."""
+    if version is not None and type(version) is not Version:
+        version = Version.parse(version)
     try:
         payload = _payload(msg, version)
     except (struct.error, OverflowError, ValueError, TypeError) as exc:
