@@ -56,19 +56,19 @@ def imu_message(orientation_xyzw, stamp_ns: int, rate_rad_s=(0.0, 0.0, 0.0)):
 class ImuPlayer:
     """Publishes one sample per segment per period (stamps 5 ms apart) from a thread."""
 
-    def __init__(self, ros, start_ns: int = 1_000 * 1_000_000_000) -> None:
+    def __init__(self, ros, start_ns: int = 1_000 * 1_000_000_000, segments=SEGMENTS) -> None:
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import Imu
 
         self.pubs = {
-            s: ros.publisher(Imu, f'/{s}/imu/data', qos_profile_sensor_data) for s in SEGMENTS
+            s: ros.publisher(Imu, f'/{s}/imu/data', qos_profile_sensor_data) for s in segments
         }
         for pub in self.pubs.values():
             ros.wait_for_subscribers(pub)
         self.stamp_ns = start_ns
-        self.orientations = {s: quat.identity() for s in SEGMENTS}
+        self.orientations = {s: quat.identity() for s in segments}
         self.rate_rad_s = (0.0, 0.0, 0.0)
-        self.offsets_ns = dict.fromkeys(SEGMENTS, 0)
+        self.offsets_ns = dict.fromkeys(segments, 0)
         self.published: list[int] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -236,3 +236,50 @@ def test_out_of_range_parameters_stop_the_node_naming_the_range(ros):
         make_node(ros, side='middle')
     with pytest.raises(ParameterError, match=r'mounting_hand_xyzw.*4 values'):
         make_node(ros, mounting_hand_xyzw=[0.0, 0.0, 1.0])
+    with pytest.raises(ParameterError, match=r"mounting 'forearm'.*zero norm"):
+        make_node(ros, mounting_forearm_xyzw=[0.0, 0.0, 0.0, 0.0])
+
+
+def test_left_arm_with_torso_constrained_calibrated_on_start(ros):
+    """Left side, torso removal, constrained mode and calibrate_on_start together: the wrist
+    follows the arm relative to the torso while the whole body turns."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+
+    from arm_tracking.nodes._diagnostics import OK
+
+    left = ArmModel(MODEL.upper_arm_length_m, MODEL.forearm_length_m, MODEL.hand_length_m, 'left')
+    make_node(
+        ros,
+        side='left',
+        use_torso=True,
+        mode='constrained',
+        calibrate_on_start=True,
+        calibration_window_s=0.1,
+    )
+    wrist = ros.collect(PoseStamped, '/arm/wrist/pose')
+    diagnostics = ros.collect(DiagnosticArray, '/diagnostics')
+    segments = (*SEGMENTS, 'torso')
+    headings = {**HEADINGS, 'torso': -0.4}
+    player = ImuPlayer(ros, segments=segments)
+    yaw = {s: quat.from_axis_angle([0, 0, 1], h) for s, h in headings.items()}
+    player.orientations = dict(yaw)  # N-pose: every segment level with arm_base
+
+    def calibrated(msg) -> bool:
+        return any(st.name.endswith('calibration') and st.level == OK for st in msg.status)
+
+    with player:
+        diagnostics.wait_for(1, timeout_s=10.0, predicate=calibrated)
+        torso = quat.from_axis_angle(
+            np.array([0.3, 0.2, 0.9]) / np.linalg.norm([0.3, 0.2, 0.9]), 1.1
+        )
+        arm = segment_orientations_from_angles(left, THETA)
+        moved = {s: quat.multiply(yaw[s], quat.multiply(torso, arm[s])) for s in SEGMENTS}
+        moved['torso'] = quat.multiply(yaw['torso'], torso)
+        player.orientations = moved
+        after = player.stamp_ns + 50_000_000
+        msg = wrist.wait_for(1, timeout_s=10.0, predicate=lambda m: to_ns(m.header.stamp) > after)
+    expected = joint_positions(left, arm)['wrist']
+    assert expected[1] > 0.0  # the left arm abducts towards +y
+    p = msg[-1].pose.position
+    np.testing.assert_allclose([p.x, p.y, p.z], expected, atol=1e-6)

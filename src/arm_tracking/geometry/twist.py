@@ -107,15 +107,8 @@ def twist_from_matrix(xi_hat: npt.ArrayLike) -> FloatArray:
     )
 
 
-def hat6(xi: npt.ArrayLike) -> FloatArray:
-    """Alias of :func:`twist_matrix` under the textbook name ξ ↦ ξ̂."""
-    return twist_matrix(xi)
-
-
 __all__ = [
     'exp_twist',
-    'hat',
-    'hat6',
     'product_of_exponentials',
     'revolute_twist',
     'twist_from_matrix',

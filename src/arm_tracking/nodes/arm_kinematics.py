@@ -153,6 +153,8 @@ class ArmKinematicsNode(Node):
                 qos_profile_sensor_data,
                 callback_group=samples_group,
             )
+        # tf2_ros where importable; else the same TFMessage stream on /tf with tf2's QoS (the
+        # PyPI wheels used here have no tf2_ros; see nodes/_tf.py).
         self._tf = transform_broadcaster(self)
         self._joint_pub = self.create_publisher(JointState, '/arm/joint_states', 10)
         self._pose_pubs = {
