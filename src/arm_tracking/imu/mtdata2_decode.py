@@ -140,78 +140,121 @@ def _named(names: tuple[str, ...]) -> Converter:
     return lambda v: dict(zip(names, v, strict=True))
 
 
-def _scalar(v: tuple[Any, ...]) -> Any:
-    return v[0]
+# How a field's value is built from the unpacked tuple ``v`` in the generated decoder.
+_SCALAR = 'scalar'  # v[i]
+_SLICE = 'slice'  # v[a:b]
+_WXYZ = 'wxyz'  # (v[a+1], v[a+2], v[a+3], v[a]): w-first quaternion -> x, y, z, w
+_CALL = 'call'  # conv(v[a:b])
+
+FieldPlan = tuple[str, int, int, str, Converter | None]  # key, start, stop, kind, converter
+FastDecode = Callable[[Any, int], dict[str, Any]]
 
 
 @dataclass
 class Layout:
-    """A compiled packet shape."""
+    """A compiled packet shape: header check, one value unpack, one generated dict builder."""
 
     header_struct: struct.Struct
     headers: tuple[int, ...]
     data_struct: struct.Struct
-    fields: tuple[tuple[str, int, int, Converter | None], ...]
+    fields: tuple[FieldPlan, ...]
     unknown_xdis: tuple[int, ...]
     truncated_bytes: int
+    build: FastDecode  # (buffer, payload offset) -> {key: value}
 
 
-def _item_plan(item: Item) -> tuple[str, str | None, Converter | None, int]:
-    """(struct code, output key or None to skip, converter, number of struct values)."""
+def _item_plan(item: Item) -> tuple[str, str | None, str, Converter | None, int]:
+    """(struct code, output key or None to skip, kind, converter, number of struct values)."""
     xdi_type = item.xdi & TYPE_MASK
     real = REAL_TYPES.get(xdi_type)
     if real is not None:
         precision = item.xdi & PRECISION_MASK
         if item.size == real.count * PRECISION_SIZE[precision]:
             code = _REAL_CODE[precision] * real.count
-            conv = _real_converter(real.post, precision, item.xdi & COORDINATE_MASK)
-            return code, real.key, conv, len(code)
+            frame = item.xdi & COORDINATE_MASK
+            plain = precision in (Precision.FLOAT32, Precision.FLOAT64)
+            if plain and real.post == POST_SCALAR:
+                return code, real.key, _SCALAR, None, 1
+            if plain and (
+                real.post == POST_DELTA_Q
+                or (real.post == POST_QUATERNION and frame == CoordinateSystem.ENU)
+            ):
+                return code, real.key, _WXYZ, None, 4
+            conv = _real_converter(real.post, precision, frame)
+            return code, real.key, _SLICE if conv is None else _CALL, conv, len(code)
     fixed = FIXED_TYPES.get(xdi_type)
     if fixed is not None and struct.calcsize('>' + fixed.struct_code) == item.size:
+        count = len(fixed.struct_code)
         if fixed.scalar:
-            conv = _scalar
-        elif xdi_type == Xdi.UTC_TIME:
-            conv = _utc
-        elif fixed.fields:
-            conv = _named(fixed.fields)
-        else:
-            conv = None
-        return fixed.struct_code, fixed.key, conv, len(fixed.struct_code)
+            return fixed.struct_code, fixed.key, _SCALAR, None, count
+        if xdi_type == Xdi.UTC_TIME:
+            return fixed.struct_code, fixed.key, _CALL, _utc, count
+        if fixed.fields:
+            return fixed.struct_code, fixed.key, _CALL, _named(fixed.fields), count
+        return fixed.struct_code, fixed.key, _SLICE, None, count
     key = VARIABLE_KEYS.get(xdi_type)
     if key is not None:
 
         def conv_var(v: tuple[Any, ...], t: int = xdi_type) -> Any:
             return decode_variable(t, v[0])
 
-        return f'{item.size}s', key, conv_var, 1
-    return f'{item.size}x', None, None, 0  # unknown or wrong size: skipped by its size byte
+        return f'{item.size}s', key, _CALL, conv_var, 1
+    return f'{item.size}x', None, _SLICE, None, 0  # unknown or wrong size: skipped by size
+
+
+def _generate_builder(data_struct: struct.Struct, fields: Sequence[FieldPlan]) -> FastDecode:
+    """A function that unpacks once and builds the dict in one expression (namedtuple-style
+    code generation; keys come from our own tables, never from the wire)."""
+    env: dict[str, Any] = {'_unpack': data_struct.unpack_from}
+    parts = []
+    for i, (key, start, stop, kind, conv) in enumerate(fields):
+        if kind == _SCALAR:
+            expr = f'v[{start}]'
+        elif kind == _WXYZ:
+            expr = f'(v[{start + 1}], v[{start + 2}], v[{start + 3}], v[{start}])'
+        elif kind == _SLICE:
+            expr = f'v[{start}:{stop}]'
+        else:
+            env[f'_c{i}'] = conv
+            expr = f'_c{i}(v[{start}:{stop}])'
+        parts.append(f'{key!r}: {expr}')
+    source = (
+        'def build(buffer, offset):\n'
+        '    v = _unpack(buffer, offset)\n'
+        f'    return {{{", ".join(parts)}}}\n'
+    )
+    exec(source, env)
+    build: FastDecode = env['build']
+    return build
 
 
 def compile_layout(payload: bytes | memoryview) -> Layout:
     items, truncated = walk_items(payload)
     header_code = ['>']
     data_code = ['>']
-    fields: list[tuple[str, int, int, Converter | None]] = []
+    fields: list[FieldPlan] = []
     headers: list[int] = []
     unknown: list[int] = []
     index = 0
     for item in items:
         header_code.append(f'HB{item.size}x')
         headers += (item.xdi, item.size)
-        code, key, conv, count = _item_plan(item)
+        code, key, kind, conv, count = _item_plan(item)
         data_code.append('3x' + code)
         if key is None:
             unknown.append(item.xdi)
         else:
-            fields.append((key, index, index + count, conv))
+            fields.append((key, index, index + count, kind, conv))
         index += count
+    data_struct = struct.Struct(''.join(data_code))
     return Layout(
         struct.Struct(''.join(header_code)),
         tuple(headers),
-        struct.Struct(''.join(data_code)),
+        data_struct,
         tuple(fields),
         tuple(unknown),
         truncated,
+        _generate_builder(data_struct, fields),
     )
 
 
@@ -230,30 +273,31 @@ class Mtdata2Decoder:
     _count: int = 0
 
     def layout(self, payload: bytes | memoryview) -> Layout:
-        candidates = self._by_length.get(len(payload))
+        return self.layout_at(payload, 0, len(payload))
+
+    def layout_at(self, buffer: Any, offset: int, length: int) -> Layout:
+        """The compiled shape of the payload at ``buffer[offset:offset + length]``."""
+        candidates = self._by_length.get(length)
         if candidates is not None:
             for lay in candidates:
-                if lay.header_struct.unpack_from(payload) == lay.headers:
+                if lay.header_struct.unpack_from(buffer, offset) == lay.headers:
                     return lay
-        lay = compile_layout(payload)
+        lay = compile_layout(bytes(buffer[offset : offset + length]))
         if lay.truncated_bytes:
             return lay  # never cached: a broken shape should not stay fast
         if self._count >= self.max_layouts:
             self._by_length.clear()
             self._count = 0
-        self._by_length.setdefault(len(payload), []).append(lay)
+        self._by_length.setdefault(length, []).append(lay)
         self._count += 1
         return lay
 
     def decode(self, payload: bytes | memoryview) -> dict[str, Any]:
         return self.decode_with(self.layout(payload), payload)
 
-    def decode_with(self, lay: Layout, payload: bytes | memoryview) -> dict[str, Any]:
-        """Decode ``payload`` whose shape :meth:`layout` already returned as ``lay``."""
-        values = lay.data_struct.unpack_from(payload)
-        out: dict[str, Any] = {}
-        for key, start, stop, conv in lay.fields:
-            out[key] = values[start:stop] if conv is None else conv(values[start:stop])
+    def decode_with(self, lay: Layout, buffer: Any, offset: int = 0) -> dict[str, Any]:
+        """Decode the payload at ``offset`` whose shape :meth:`layout_at` returned as ``lay``."""
+        out = lay.build(buffer, offset)
         if lay.unknown_xdis:
             for xdi in lay.unknown_xdis:
                 self.unknown_items[xdi] = self.unknown_items.get(xdi, 0) + 1

@@ -53,6 +53,7 @@ class LinkSettings:
     reconnect_min_s: float = 0.2
     reconnect_max_s: float = 5.0
     read_timeout_s: float = 0.05
+    read_interval_s: float = 0.005  # <= 200 reads/s; stamps come from the device clock anyway
 
     def __post_init__(self) -> None:
         if self.protocol not in PROTOCOLS:
@@ -212,7 +213,14 @@ class ImuSerialLink:
         port = self._port
         assert port is not None
         feed = self.parser.feed
+        interval = self.settings.read_interval_s
+        next_read = 0.0
         while not self._stop.is_set():
+            if interval > 0.0:  # batch a few samples per read: far fewer syscalls per sample
+                now = time.monotonic()
+                if now < next_read:
+                    time.sleep(next_read - now)
+                next_read = max(now, next_read) + interval
             data = port.read(max(1, port.in_waiting))
             if not data:
                 continue

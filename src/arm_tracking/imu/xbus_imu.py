@@ -22,6 +22,9 @@ from arm_tracking.imu.xbus_ids import (
 )
 from arm_tracking.imu.xbus_reader import XbusMessage, XbusReader
 
+# plain ints: IntFlag arithmetic costs microseconds per sample
+_CLIP_ACC, _CLIP_GYR, _CLIP_MAG = int(CLIP_ACC_MASK), int(CLIP_GYR_MASK), int(CLIP_MAG_MASK)
+
 
 class XbusImu:
     """Feeds an :class:`XbusReader` and turns its MTData2 messages into samples.
@@ -81,11 +84,11 @@ class XbusImu:
         status = data.get('status_word', data.get('status_byte'))
         if status is not None:
             self.last_status = status
-            if status & CLIP_ACC_MASK:
+            if status & _CLIP_ACC:
                 self.clipped_samples['acc'] += 1
-            if status & CLIP_GYR_MASK:
+            if status & _CLIP_GYR:
                 self.clipped_samples['gyr'] += 1
-            if status & CLIP_MAG_MASK:
+            if status & _CLIP_MAG:
                 self.clipped_samples['mag'] += 1
         return ImuSample(
             device_time_s,

@@ -120,14 +120,14 @@ class XbusReader:
                 continue
             mid = buf[start + 2]
             if mid == _MTDATA2:
-                payload = bytes(buf[start + header : end - 1])
-                layout = decoder.layout(payload)
+                offset = start + header
+                layout = decoder.layout_at(buf, offset, length)
                 if layout.truncated_bytes:
                     c.malformed_frames += 1
                     c.skipped_bytes += 1
                     pos = start + 1
                     continue
-                values = decoder.decode_with(layout, payload)
+                values = decoder.decode_with(layout, buf, offset)
                 counter = values.get('packet_counter')
                 if counter is not None:
                     last = self._last_counter
@@ -138,7 +138,8 @@ class XbusReader:
                             c.gap_events += 1
                     self._last_counter = counter
                 c.mtdata2 += 1
-                out.append(XbusMessage(mid, payload if self.keep_payload else b'', values))
+                payload = bytes(buf[offset : end - 1]) if self.keep_payload else b''
+                out.append(XbusMessage(mid, payload, values))
             else:
                 payload = bytes(buf[start + header : end - 1])
                 if mid == _ERROR and payload:

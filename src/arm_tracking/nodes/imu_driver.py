@@ -11,6 +11,8 @@ listened to), ``line`` (the home-made Bluetooth IMU's text lines), ``witmotion``
 - Orientation is the sensor frame's orientation in ENU (REP 103, x, y, z, w). The mounting
   rotation (segment -> sensor) is not applied here: ``arm_kinematics`` takes it from its config,
   so this topic always describes the sensor itself.
+- A topic nobody subscribes to is not written (checked twice a second): DDS writes are most of
+  the driver's CPU, and ``ros2 bag record`` or any subscriber turns a topic on.
 - Covariances follow REP 145 from the ``*_stddev`` parameters; ``imu/data_raw`` carries
   orientation_covariance[0] = -1 (not provided).
 - When the device disappears the node keeps running, reports ERROR on /diagnostics and
@@ -48,6 +50,7 @@ from arm_tracking.imu.serial_link import (
 )
 from arm_tracking.imu.xbus_ids import MAGNETIC_FIELD_AU_TESLA, StatusFlag
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
+from arm_tracking.nodes._imu_cdr import ImuCdr, MagneticFieldCdr
 from arm_tracking.nodes._params import Param, declare_parameters
 from arm_tracking.nodes._runtime import run_node
 
@@ -133,6 +136,15 @@ PARAMETERS: tuple[Param, ...] = (
         1.0,
         600.0,
     ),
+    Param(
+        'read_interval_s',
+        0.005,
+        'shortest time between port reads (batches samples; adds at most this latency, '
+        'stamps stay device-clock based)',
+        's',
+        0.0,
+        0.1,
+    ),
     Param('reconnect_min_s', 0.2, 'first wait before reconnecting', 's', 0.01, 60.0),
     Param('reconnect_max_s', 5.0, 'longest wait between reconnect attempts', 's', 0.1, 600.0),
     Param('stale_after_s', 1.0, 'no sample for this long while connected = WARN', 's', 0.05, 60.0),
@@ -164,12 +176,14 @@ class ImuDriverNode(Node):
         self.pub_data = self.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
         self.pub_raw = self.create_publisher(Imu, 'imu/data_raw', qos_profile_sensor_data)
         self.pub_mag = self.create_publisher(MagneticField, 'imu/mag', qos_profile_sensor_data)
-        self._msg_data = self._imu_message(p, with_orientation=True)
-        self._msg_raw = self._imu_message(p, with_orientation=False)
-        self._msg_mag = MagneticField()
-        self._msg_mag.header.frame_id = self.frame_id
-        self._msg_mag.magnetic_field_covariance = list(
-            diagonal_covariance(p['magnetic_field_stddev_tesla'])
+        gyro_cov = diagonal_covariance(p['angular_velocity_stddev_rad_s'])
+        acc_cov = diagonal_covariance(p['linear_acceleration_stddev_m_s2'])
+        self._cdr_data = ImuCdr(
+            self.frame_id, diagonal_covariance(p['orientation_stddev_rad']), gyro_cov, acc_cov
+        )
+        self._cdr_raw = ImuCdr(self.frame_id, NOT_PROVIDED, gyro_cov, acc_cov)
+        self._cdr_mag = MagneticFieldCdr(
+            self.frame_id, diagonal_covariance(p['magnetic_field_stddev_tesla'])
         )
         line_format = LineFormat(
             fields=tuple(p['line_fields']),
@@ -195,66 +209,53 @@ class ImuDriverNode(Node):
             use_device_clock=p['use_device_clock'],
             reconnect_min_s=p['reconnect_min_s'],
             reconnect_max_s=p['reconnect_max_s'],
+            read_interval_s=p['read_interval_s'],
         )
         self.published = {'data': 0, 'data_raw': 0, 'mag': 0}
+        self._listened = {'data': True, 'data_raw': True, 'mag': True}
+        self._listeners_checked = 0.0
         self._rate_window = (time.monotonic(), 0)
         self._rate_hz = 0.0
         self.diagnostics = Diagnostics(
             self, f'{p["protocol"]}:{p["port"]}', p['diagnostics_period_s']
         )
         self.diagnostics.add('connection', self._diagnose)
-        self.link = ImuSerialLink(
-            settings, self._publish, lambda: self.get_clock().now().nanoseconds, self._log
-        )
+        self.link = ImuSerialLink(settings, self._publish, self._now_ns, self._log)
         self.link.start()
 
     # --- messages ---------------------------------------------------------------------------
 
-    def _imu_message(self, p: dict[str, Any], with_orientation: bool) -> Imu:
-        msg = Imu()
-        msg.header.frame_id = self.frame_id
-        msg.orientation_covariance = list(
-            diagonal_covariance(p['orientation_stddev_rad']) if with_orientation else NOT_PROVIDED
-        )
-        msg.angular_velocity_covariance = list(
-            diagonal_covariance(p['angular_velocity_stddev_rad_s'])
-        )
-        msg.linear_acceleration_covariance = list(
-            diagonal_covariance(p['linear_acceleration_stddev_m_s2'])
-        )
-        return msg
+    def _now_ns(self) -> int:
+        """Arrival time on the node clock (system time unless use_sim_time is active)."""
+        clock = self.get_clock()
+        if getattr(clock, 'ros_time_is_active', True):  # ROSClock; other clocks: ask them
+            return int(clock.now().nanoseconds)
+        return time.time_ns()  # the same clock, without building a Time object per read
 
     def _publish(self, sample: ImuSample, stamp_ns: int) -> None:
-        """Called on the link thread for every sample (messages are reused, fields rewritten)."""
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        """Called on the link thread for every sample. Messages go out as CDR bytes packed by
+        one struct call (see _imu_cdr: a fifth of the CPU of message objects)."""
+        now = time.monotonic()
+        if now >= self._listeners_checked + 0.5:  # DDS writes dominate CPU: skip unheard topics
+            self._listeners_checked = now
+            self._listened = {
+                'data': self.pub_data.get_subscription_count() > 0,
+                'data_raw': self.pub_raw.get_subscription_count() > 0,
+                'mag': self.pub_mag.get_subscription_count() > 0,
+            }
+        listened = self._listened
         gyro = sample.angular_velocity_rad_s
         acc = sample.linear_acceleration_m_s2
         q = sample.orientation_xyzw
-        for msg, publisher, key, wanted in (
-            (self._msg_data, self.pub_data, 'data', q is not None),
-            (self._msg_raw, self.pub_raw, 'data_raw', gyro is not None or acc is not None),
-        ):
-            if not wanted:
-                continue
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-            if q is not None and key == 'data':
-                o = msg.orientation
-                o.x, o.y, o.z, o.w = q
-            if gyro is not None:
-                v = msg.angular_velocity
-                v.x, v.y, v.z = gyro
-            if acc is not None:
-                a = msg.linear_acceleration
-                a.x, a.y, a.z = acc
-            publisher.publish(msg)
-            self.published[key] += 1
+        if q is not None and listened['data']:
+            self.pub_data.publish(self._cdr_data.pack(stamp_ns, q, gyro, acc))
+            self.published['data'] += 1
+        if (gyro is not None or acc is not None) and listened['data_raw']:
+            self.pub_raw.publish(self._cdr_raw.pack(stamp_ns, None, gyro, acc))
+            self.published['data_raw'] += 1
         mag = sample.magnetic_field_tesla
-        if mag is not None:
-            m = self._msg_mag
-            m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
-            f = m.magnetic_field
-            f.x, f.y, f.z = mag
-            self.pub_mag.publish(m)
+        if mag is not None and listened['mag']:
+            self.pub_mag.publish(self._cdr_mag.pack(stamp_ns, mag))
             self.published['mag'] += 1
 
     # --- diagnostics ------------------------------------------------------------------------

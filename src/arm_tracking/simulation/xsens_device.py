@@ -283,6 +283,20 @@ class SimulatedXsens(SimulatedSerialDevice):
         return None  # other items are not simulated
 
     def encode_sample(self, sequence: int, device_time_s: float) -> tuple[bytes, int] | None:
+        counter = self._packet_counter & 0xFFFF
+        frame = self._mtdata2_frame(sequence, device_time_s)
+        if not self._fits_baud(len(frame), device_time_s):
+            return None
+        return frame, counter
+
+    def record(self, seconds: float) -> bytes:
+        """The byte stream the device would send in ``seconds`` of measurement with its
+        current configuration, as a capture (no UART limit, no corruption): for benchmarks."""
+        self._packet_counter = 0
+        n = round(seconds * self.rate_hz)
+        return b''.join(self._mtdata2_frame(k, k / self.rate_hz) for k in range(n))
+
+    def _mtdata2_frame(self, sequence: int, device_time_s: float) -> bytes:
         reading = self.source(device_time_s)
         items = []
         for xdi, divisor in self._divisors:
@@ -291,12 +305,8 @@ class SimulatedXsens(SimulatedSerialDevice):
             value = self._value(xdi, reading, device_time_s)
             if value is not None:
                 items.append((xdi, value))
-        counter = self._packet_counter & 0xFFFF
         self._packet_counter += 1
-        frame = encode_frame(Mid.MT_DATA2, encode_mtdata2(items))
-        if not self._fits_baud(len(frame), device_time_s):
-            return None
-        return frame, counter
+        return encode_frame(Mid.MT_DATA2, encode_mtdata2(items))
 
     def _fits_baud(self, frame_bytes: int, device_time_s: float) -> bool:
         """A token bucket of UART bytes on the device clock (deterministic whatever the host
