@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, MagneticField
 
+from arm_tracking.imu import link_health
 from arm_tracking.imu.covariance import NOT_PROVIDED, diagonal_covariance
 from arm_tracking.imu.imu_sample import ImuSample
 from arm_tracking.imu.line_protocol import (
@@ -41,13 +42,8 @@ from arm_tracking.imu.line_protocol import (
     TIME_UNITS,
     LineFormat,
 )
-from arm_tracking.imu.serial_link import (
-    PROTOCOLS,
-    STATE_CONNECTING,
-    STATE_STREAMING,
-    ImuSerialLink,
-    LinkSettings,
-)
+from arm_tracking.imu.link_health import LinkHealth
+from arm_tracking.imu.serial_link import PROTOCOLS, ImuSerialLink, LinkSettings
 from arm_tracking.imu.xbus_ids import MAGNETIC_FIELD_AU_TESLA, StatusFlag
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
 from arm_tracking.nodes._imu_cdr import ImuCdr, MagneticFieldCdr
@@ -152,6 +148,9 @@ PARAMETERS: tuple[Param, ...] = (
 )
 
 
+_LEVELS = {link_health.OK: OK, link_health.WARN: WARN, link_health.ERROR: ERROR}
+
+
 def default_frame_id(namespace: str) -> str:
     """``/upper_arm`` -> ``upper_arm_imu``; the root namespace -> ``imu``."""
     segment = namespace.strip('/').replace('/', '_')
@@ -172,7 +171,7 @@ class ImuDriverNode(Node):
         p = declare_parameters(self, PARAMETERS)
         self.params = p
         self.frame_id = p['frame_id'] or default_frame_id(self.get_namespace())
-        self._stale_after_s = p['stale_after_s']
+        self._health = LinkHealth(stale_after_s=p['stale_after_s'])
         self.pub_data = self.create_publisher(Imu, 'imu/data', qos_profile_sensor_data)
         self.pub_raw = self.create_publisher(Imu, 'imu/data_raw', qos_profile_sensor_data)
         self.pub_mag = self.create_publisher(MagneticField, 'imu/mag', qos_profile_sensor_data)
@@ -294,17 +293,11 @@ class ImuDriverNode(Node):
             **stats,
         }
         values['status_flags'] = _status_names(stats.get('status_word'))
-        if link.state != STATE_STREAMING:
-            level = ERROR if link.state != STATE_CONNECTING or link.last_error else WARN
-            return level, link.last_error or f'{link.state} {link.settings.port}', values
-        if now - link.last_sample_monotonic > self._stale_after_s:
-            return WARN, f'no samples for {now - link.last_sample_monotonic:.1f} s', values
-        if stats.get('device_errors'):
-            return WARN, 'device reported errors: ' + ', '.join(stats['device_errors']), values
-        clipped = stats.get('clipped_samples') or {}
-        if any(clipped.values()):
-            return WARN, f'sensor clipping: {clipped}', values
-        return OK, f'streaming at {self._rate_hz:.0f} Hz', values
+        since = now - link.last_sample_monotonic if link.last_sample_monotonic else float('inf')
+        level, message = self._health.assess(
+            link.state, link.last_error, since, self._rate_hz, stats
+        )
+        return _LEVELS[level], message, values
 
     def close(self) -> None:
         self.link.stop()
