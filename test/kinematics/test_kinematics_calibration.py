@@ -183,3 +183,52 @@ def test_summary_reports_heading_and_tilt():
     sensors = {s: np.tile(yaw(np.pi / 2), (10, 1)) for s in SEGMENTS}
     text = Calibration.from_npose(sensors).summary()
     assert 'upper_arm: heading +90.0 deg' in text and 'tilt correction 0.0 deg' in text
+
+
+def flexion_pose(n: int) -> dict:
+    """The straight arm raised forward by 80°: every segment turned about (0, −1, 0)."""
+    theta = np.zeros((n, 7))
+    theta[:, 0] = np.radians(80.0)
+    return segment_orientations_from_angles(MODEL, theta)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_two_pose_calibration_recovers_full_mountings_without_config(seed):
+    rng = np.random.default_rng(seed)
+    truth = segment_orientations_from_angles(MODEL, rng.uniform(-1.2, 1.2, (100, 7)))
+    npose = segment_orientations_from_angles(MODEL, np.zeros((WINDOW, 7)))
+    headings = {s: yaw(rng.uniform(-np.pi, np.pi)) for s in SEGMENTS}
+    # Arbitrary mountings, including rotation about the segment's long axis; config unknown.
+    mountings = {s: Rotation.random(random_state=rng).as_quat() for s in SEGMENTS}
+    cal = Calibration.from_two_poses(
+        sensor_readings(npose, headings, mountings),
+        sensor_readings(flexion_pose(WINDOW), headings, mountings),
+    )
+    got = cal.segment_orientations(sensor_readings(truth, headings, mountings))
+    assert max_error_rad(got, truth) < 1e-9
+    for s in SEGMENTS:
+        assert quat.angle_between(cal.segments[s].mounting, mountings[s]) < 1e-9
+    # The N-pose alone cannot see the long-axis part of these mountings.
+    npose_only = Calibration.from_npose(sensor_readings(npose, headings, mountings))
+    assert (
+        max_error_rad(
+            npose_only.segment_orientations(sensor_readings(truth, headings, mountings)), truth
+        )
+        > 1e-3
+    )
+
+
+def test_two_pose_calibration_refuses_a_second_pose_too_close_or_moving():
+    npose = segment_orientations_from_angles(MODEL, np.zeros((20, 7)))
+    barely = np.zeros((20, 7))
+    barely[:, 0] = 0.1
+    with pytest.raises(CalibrationError, match=r"'upper_arm' turned only 5\.7 deg"):
+        Calibration.from_two_poses(npose, segment_orientations_from_angles(MODEL, barely))
+    rates = {s: np.zeros((20, 3)) for s in SEGMENTS}
+    moving = {**rates, 'hand': np.full((20, 3), 0.5)}
+    with pytest.raises(CalibrationError, match=r"second pose rejected: segment 'hand' moved"):
+        Calibration.from_two_poses(npose, flexion_pose(20), (rates, moving))
+    with pytest.raises(CalibrationError, match='near-vertical axis'):
+        twisted = {s: np.tile(yaw(1.0), (20, 1)) for s in SEGMENTS}
+        Calibration.from_two_poses(npose, twisted)

@@ -116,6 +116,77 @@ class Calibration:
             )
         return cls(found)
 
+    @classmethod
+    def from_two_poses(
+        cls,
+        npose_orientations: Mapping[str, npt.ArrayLike],
+        second_pose_orientations: Mapping[str, npt.ArrayLike],
+        angular_rate_rad_s: tuple[Mapping[str, npt.ArrayLike], Mapping[str, npt.ArrayLike]]
+        | None = None,
+        mounting: Mapping[str, npt.ArrayLike] | None = None,
+        max_rate_rad_s: float = 0.2,
+        *,
+        second_pose_axis: npt.ArrayLike = (0.0, -1.0, 0.0),
+        min_angle_rad: float = 0.5,
+        max_spread_rad: float = DEFAULT_MAX_SPREAD_RAD,
+    ) -> Calibration:
+        """Calibrate from the N-pose and a second static pose (an extension of DESIGN.md §4).
+
+        Between the two poses every segment turns about ``second_pose_axis`` (arm_base): by
+        default the shoulder flexion axis (0, −1, 0), i.e. the straight arm raised forward.
+        Unlike :meth:`from_npose` this finds the complete mounting rotation of each sensor,
+        including its rotation about the segment's long axis, and needs no mounting config
+        (``mounting`` only changes the reported correction). The torso sensor, if present, must
+        stay still: it is calibrated from the N-pose alone.
+        """
+        missing = [
+            s for s in SEGMENTS if s not in npose_orientations or s not in second_pose_orientations
+        ]
+        if missing:
+            raise CalibrationError(f'two-pose calibration: no samples for segment(s) {missing}')
+        axis = np.asarray(second_pose_axis, dtype=np.float64)
+        axis = axis / np.linalg.norm(axis)
+        names = [s for s in (*SEGMENTS, TORSO) if s in npose_orientations]
+        mounts = _mountings(mounting, names)
+        rates1, rates2 = angular_rate_rad_s if angular_rate_rad_s is not None else ({}, {})
+        found: dict[str, SegmentCalibration] = {}
+        for name in names:
+            if name == TORSO:
+                found[name] = _calibrate_segment(
+                    name,
+                    q_sensor=npose_orientations[name],
+                    rates=rates1.get(name),
+                    mounting=mounts[name],
+                    max_rate_rad_s=max_rate_rad_s,
+                    max_spread_rad=max_spread_rad,
+                )
+                continue
+            first = _static_window(
+                name,
+                'N-pose',
+                q_sensor=npose_orientations[name],
+                rates=rates1.get(name),
+                max_rate_rad_s=max_rate_rad_s,
+                max_spread_rad=max_spread_rad,
+            )
+            second = _static_window(
+                name,
+                'second pose',
+                q_sensor=second_pose_orientations[name],
+                rates=rates2.get(name),
+                max_rate_rad_s=max_rate_rad_s,
+                max_spread_rad=max_spread_rad,
+            )
+            found[name] = _calibrate_segment_two_poses(
+                name,
+                first=first,
+                second=second,
+                axis=axis,
+                mounting=mounts[name],
+                min_angle_rad=min_angle_rad,
+            )
+        return cls(found)
+
     @property
     def has_torso(self) -> bool:
         return TORSO in self.segments
@@ -198,24 +269,35 @@ def _mountings(
     return out
 
 
-def _calibrate_segment(
+@dataclass(frozen=True)
+class _Window:
+    """The mean orientation of one segment over a static window, and how still it was."""
+
+    mean: FloatArray
+    max_rate_rad_s: float | None
+    spread_rad: float
+    samples: int
+
+
+def _static_window(
     name: str,
+    pose: str,
     *,
     q_sensor: npt.ArrayLike,
     rates: npt.ArrayLike | None,
-    mounting: FloatArray,
     max_rate_rad_s: float,
     max_spread_rad: float,
-) -> SegmentCalibration:
+) -> _Window:
+    """Mean sensor orientation of a window; CalibrationError if empty or the segment moved."""
     from scipy.spatial.transform import Rotation
 
     q_all = normalized_or_nan(
-        np.atleast_2d(np.asarray(q_sensor, dtype=np.float64)), f'N-pose {name!r}'
+        np.atleast_2d(np.asarray(q_sensor, dtype=np.float64)), f'{pose} {name!r}'
     )
     valid = np.all(np.isfinite(q_all), axis=-1)
     if not np.any(valid):
         raise CalibrationError(
-            f'N-pose: segment {name!r} has no valid orientation sample '
+            f'{pose}: segment {name!r} has no valid orientation sample '
             f'({len(q_all)} received, all zero or NaN)'
         )
     q = q_all[valid]
@@ -228,7 +310,7 @@ def _calibrate_segment(
             if max_rate > max_rate_rad_s:
                 moving = float(np.mean(rate_norm > max_rate_rad_s))
                 raise CalibrationError(
-                    f'N-pose rejected: segment {name!r} moved, angular rate up to '
+                    f'{pose} rejected: segment {name!r} moved, angular rate up to '
                     f'{max_rate:.3f} rad/s (limit {max_rate_rad_s:.3f} rad/s, exceeded in '
                     f'{100 * moving:.0f}% of {rate_norm.size} samples); hold still and retry'
                 )
@@ -236,11 +318,35 @@ def _calibrate_segment(
     spread = float(np.max((Rotation.from_quat(q) * mean.inv()).magnitude()))
     if spread > max_spread_rad:
         raise CalibrationError(
-            f'N-pose rejected: segment {name!r} moved, orientation spread {np.degrees(spread):.1f}'
-            f' deg over the window (limit {np.degrees(max_spread_rad):.1f} deg); hold still and '
-            f'retry'
+            f'{pose} rejected: segment {name!r} moved, orientation spread '
+            f'{np.degrees(spread):.1f} deg over the window (limit '
+            f'{np.degrees(max_spread_rad):.1f} deg); hold still and retry'
         )
-    n = quat.multiply(mean.as_quat(), quat.conjugate(mounting))
+    return _Window(quat.canonical(mean.as_quat()), max_rate, spread, len(q))
+
+
+def _yaw_angle(heading: FloatArray) -> float:
+    return float(2.0 * np.arctan2(heading[2], heading[3]))
+
+
+def _calibrate_segment(
+    name: str,
+    *,
+    q_sensor: npt.ArrayLike,
+    rates: npt.ArrayLike | None,
+    mounting: FloatArray,
+    max_rate_rad_s: float,
+    max_spread_rad: float,
+) -> SegmentCalibration:
+    window = _static_window(
+        name,
+        'N-pose',
+        q_sensor=q_sensor,
+        rates=rates,
+        max_rate_rad_s=max_rate_rad_s,
+        max_spread_rad=max_spread_rad,
+    )
+    n = quat.multiply(window.mean, quat.conjugate(mounting))
     zw = np.hypot(n[2], n[3])
     if zw < 1e-6:
         raise CalibrationError(
@@ -252,9 +358,59 @@ def _calibrate_segment(
     return SegmentCalibration(
         heading=heading,
         mounting=quat.normalize(quat.multiply(swing, mounting)),
-        heading_rad=float(2.0 * np.arctan2(heading[2], heading[3])),
+        heading_rad=_yaw_angle(heading),
         tilt_rad=float(2.0 * np.arccos(np.clip(abs(swing[3]), 0.0, 1.0))),
-        max_rate_rad_s=max_rate,
-        spread_rad=spread,
-        samples=len(q),
+        max_rate_rad_s=window.max_rate_rad_s,
+        spread_rad=window.spread_rad,
+        samples=window.samples,
+    )
+
+
+def _calibrate_segment_two_poses(
+    name: str,
+    *,
+    first: _Window,
+    second: _Window,
+    axis: FloatArray,
+    mounting: FloatArray,
+    min_angle_rad: float,
+) -> SegmentCalibration:
+    """Heading from the axis of the rotation between the N-pose and a second static pose.
+
+    In the sensor's world, Δ = q₂ ⊗ q₁⁻¹ = T R_a(φ) T⁻¹ with T = Rz(ψ) the heading of arm_base and
+    a the known arm_base axis of the movement, so Δ's axis is Rz(ψ) a; its horizontal direction
+    gives ψ. Then the whole mounting follows, m = T⁻¹ ⊗ q₁, including the rotation about the
+    segment's long axis that one N-pose cannot see.
+    """
+    delta = quat.multiply(second.mean, quat.conjugate(first.mean))
+    rotvec = quat.to_rotation_vector(delta)
+    angle = float(np.linalg.norm(rotvec))
+    if angle < min_angle_rad:
+        raise CalibrationError(
+            f'two-pose calibration: segment {name!r} turned only {np.degrees(angle):.1f} deg '
+            f'between the poses (need {np.degrees(min_angle_rad):.0f} deg); raise the arm '
+            f'further in the second pose'
+        )
+    measured = rotvec / angle
+    horizontal = np.array([axis[0], axis[1]])
+    if np.hypot(measured[0], measured[1]) < 0.5 or np.hypot(*horizontal) < 0.5:
+        raise CalibrationError(
+            f'two-pose calibration: segment {name!r} turned about a near-vertical axis '
+            f'{measured.round(3).tolist()}; the second pose must tilt every segment'
+        )
+    psi = np.arctan2(measured[1], measured[0]) - np.arctan2(horizontal[1], horizontal[0])
+    heading = quat.canonical(quat.from_axis_angle([0.0, 0.0, 1.0], psi))
+    full = quat.canonical(quat.multiply(quat.conjugate(heading), first.mean))
+    correction = quat.multiply(full, quat.conjugate(mounting))
+    return SegmentCalibration(
+        heading=heading,
+        mounting=full,
+        heading_rad=_yaw_angle(heading),
+        tilt_rad=float(quat.angle_between(correction, quat.identity())),
+        max_rate_rad_s=max(
+            (r for r in (first.max_rate_rad_s, second.max_rate_rad_s) if r is not None),
+            default=None,
+        ),
+        spread_rad=max(first.spread_rad, second.spread_rad),
+        samples=first.samples + second.samples,
     )
