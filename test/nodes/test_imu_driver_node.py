@@ -199,3 +199,33 @@ def test_witmotion_imu_is_published(ros):
     assert m.angular_velocity.z == pytest.approx(YAW_RATE_RAD_S, abs=2e-3)
     assert m.linear_acceleration.z == pytest.approx(9.81, abs=5e-3)
     assert m.header.frame_id == 'upper_arm_imu'
+
+
+def test_listen_only_reports_device_status_flags(ros):
+    clipping = 0x3 | (1 << 8) | (1 << 19)  # filter valid, acc x clipped
+    sim = SimulatedXsens(source, rate_hz=100.0, wakeup_window_s=0.05, status_word=clipping)
+    sim.start()
+    try:
+        data = ros.collect(Imu, '/upper_arm/imu/data', DEEP)
+        diags = ros.collect(DiagnosticArray, '/diagnostics', 50)
+        driver(ros, sim.port, configure_device=False, baud=921600)
+        data.wait_for(20, timeout_s=10.0)
+
+        def clipping_warned(msg) -> bool:
+            return any(
+                s.level == DiagnosticStatus.WARN and 'clipping' in s.message for s in msg.status
+            )
+
+        warned = diags.wait_for(1, timeout_s=5.0, predicate=clipping_warned)[0]
+    finally:
+        sim.stop()
+    assert Mid.GO_TO_CONFIG not in sim.received
+    values = {kv.key: kv.value for s in warned.status for kv in s.values}
+    assert 'CLIP_ACC_X' in values['status_flags'] and 'FILTER_VALID' in values['status_flags']
+
+
+def test_bad_line_format_parameter_is_named(ros):
+    from arm_tracking.nodes._params import ParameterError
+
+    with pytest.raises(ParameterError, match=r"'line_fields'.*speed"):
+        driver(ros, '/nonexistent', protocol='line', line_fields=['t', 'speed'])

@@ -47,7 +47,7 @@ from arm_tracking.imu.serial_link import PROTOCOLS, ImuSerialLink, LinkSettings
 from arm_tracking.imu.xbus_ids import MAGNETIC_FIELD_AU_TESLA, StatusFlag
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
 from arm_tracking.nodes._imu_cdr import ImuCdr, MagneticFieldCdr
-from arm_tracking.nodes._params import Param, declare_parameters
+from arm_tracking.nodes._params import Param, ParameterError, declare_parameters
 from arm_tracking.nodes._runtime import run_node
 
 PARAMETERS: tuple[Param, ...] = (
@@ -184,15 +184,18 @@ class ImuDriverNode(Node):
         self._cdr_mag = MagneticFieldCdr(
             self.frame_id, diagonal_covariance(p['magnetic_field_stddev_tesla'])
         )
-        line_format = LineFormat(
-            fields=tuple(p['line_fields']),
-            tag=p['line_tag'],
-            time_unit=p['line_time_unit'],
-            acceleration_unit=p['line_acceleration_unit'],
-            rate_unit=p['line_rate_unit'],
-            magnetic_unit=p['line_magnetic_unit'],
-            checksum=p['line_checksum'],
-        )
+        try:
+            line_format = LineFormat(
+                fields=tuple(p['line_fields']),
+                tag=p['line_tag'],
+                time_unit=p['line_time_unit'],
+                acceleration_unit=p['line_acceleration_unit'],
+                rate_unit=p['line_rate_unit'],
+                magnetic_unit=p['line_magnetic_unit'],
+                checksum=p['line_checksum'],
+            )
+        except ValueError as exc:
+            raise ParameterError(f"{self.get_name()}: parameter 'line_fields': {exc}") from exc
         settings = LinkSettings(
             port=p['port'],
             baud=p['baud'],
