@@ -8,7 +8,9 @@
 estimate_source: auto
 
 # Joint name -> IMU-side pose topic (estimate) and OptiTrack reference. A reference is a
-# PoseStamped topic (rigid body), or 'csv:<rigid body name>' to read it from reference_csv.
+# PoseStamped topic (rigid body), 'marker:<NatNet marker id>' for a labeled marker on
+# markers_topic (visualization_msgs/MarkerArray from natnet_bridge; occluded = red, skipped), or
+# 'csv:<rigid body name>' to read it from reference_csv.
 joints:
   shoulder: {estimate: /arm/shoulder/pose, reference: /optitrack/rigid_bodies/shoulder/pose}
   elbow: {estimate: /arm/elbow/pose, reference: /optitrack/rigid_bodies/elbow/pose}
@@ -52,4 +54,4 @@ gap_limit_s: 0.1         # samples further apart are a gap: never interpolated a
 fit_window_s: null       # [start, end]: fit the transform there, score the rest (held out)
 min_samples: 20          # fewer valid samples on any stream is an error
 plots: true              # PNG figures (matplotlib, Agg)
-markers_topic: /optitrack/markers
+markers_topic: /optitrack/markers   # labeled markers for 'marker:<id>' references

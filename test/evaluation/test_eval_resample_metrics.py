@@ -116,3 +116,46 @@ def test_motive_csv_rigid_body_positions_in_metres(tmp_path):
     path.write_text('time,x\n0,1\n')
     with pytest.raises(EvaluationError, match='not a Motive CSV'):
         read_motive_csv(path)
+
+
+def test_fft_cross_correlation_and_golden_section_match_references():
+    from scipy.optimize import minimize_scalar
+    from scipy.signal import correlate
+
+    from arm_tracking.evaluation.temporal import cross_correlation, golden_section_minimum
+
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=301), rng.normal(size=173)
+    np.testing.assert_allclose(cross_correlation(a, b), correlate(a, b, 'full'), atol=1e-10)
+
+    def f(x):
+        return (x - 0.0123) ** 2 + 0.1 * abs(x - 0.0123) ** 3
+
+    ref = minimize_scalar(f, bounds=(0.0, 0.05), method='bounded', options={'xatol': 1e-9}).x
+    assert golden_section_minimum(f, 0.0, 0.05, 1e-9) == pytest.approx(ref, abs=1e-8)
+
+
+def test_vectorised_text_matches_printf_formatting():
+    from arm_tracking.evaluation.textformat import Choice, Fixed, format_rows
+
+    rng = np.random.default_rng(8)
+    n = 5000
+    t = 1.7e9 + np.sort(rng.uniform(0, 600, n))
+    e = rng.normal(scale=0.05, size=(n, 2))
+    e[:4] = [[0.0, 12.5], [-3.25, 99.999999999], [1e-9, -1e-9], [-0.123456789, 0.0]]
+    j = rng.integers(0, 3, n)
+    names = ['shoulder', 'elbow', 'wrist']
+    text = format_rows(
+        [Fixed(t, 6), ',', Choice(j, names), ',', Fixed(e[:, 0], 9), ' ', Fixed(e[:, 1], 9), ';'],
+        n,
+    ).decode()
+    printf = '%.6f,%s,%.9f %.9f;\n'  # the reference: printf-style formatting
+    expected = ''.join(printf % (t[i], names[j[i]], e[i, 0], e[i, 1]) for i in range(n))
+    # identical text except where printf keeps a '-' on a value that rounds to zero, or rounds
+    # an exact half the other way (both within the last printed digit)
+    mismatched = [
+        (a, b) for a, b in zip(text.splitlines(), expected.splitlines(), strict=True) if a != b
+    ]
+    assert len(mismatched) <= n // 1000
+    assert text.startswith(printf % (t[0], names[j[0]], 0.0, 12.5))
+    assert '\n' + printf % (t[1], names[j[1]], -3.25, 99.999999999) in text

@@ -7,8 +7,9 @@ to the generic ``rosbags`` deserialiser. Memory stays bounded by the decoded arr
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -148,7 +149,6 @@ def _read_sqlite(
     """Raw payloads straight from the ``messages`` table in storage order, routed per topic in
     chunks with C-level list operations (no Python code per message)."""
     import sqlite3
-    from itertools import compress
 
     done = 0
     for db in db_files:
@@ -163,17 +163,17 @@ def _read_sqlite(
                 continue
             marks = ','.join('?' * len(ids))
             cursor = con.execute(
-                f'SELECT topic_id, data FROM messages WHERE topic_id IN ({marks})', tuple(ids)
+                f'SELECT topic_id, length(data), data FROM messages WHERE topic_id IN ({marks})',
+                tuple(ids),
             )
             while rows := cursor.fetchmany(CHUNK_MESSAGES):
-                topic_ids, payloads = zip(*rows, strict=True)
+                topic_ids, lengths, payloads = zip(*rows, strict=True)
                 tid = np.fromiter(topic_ids, dtype=np.int64, count=len(rows))
+                sizes = np.fromiter(lengths, dtype=np.int64, count=len(rows))
                 for i, name in ids.items():
-                    mask = tid == i
-                    if mask.all():
-                        decoders[name].add_many(list(payloads))
-                    elif mask.any():
-                        decoders[name].add_many(list(compress(payloads, mask.tolist())))
+                    index = np.flatnonzero(tid == i)
+                    if index.shape[0]:
+                        decoders[name].add_rows(sizes[index], _gather(payloads, index))
                 done += len(rows)
                 if progress is not None:
                     progress(done, total)
@@ -182,6 +182,16 @@ def _read_sqlite(
         finally:
             con.close()
     return done
+
+
+def _gather(items: Sequence[bytes], index: NDArray[np.intp]) -> Sequence[bytes]:
+    """items[index] for a tuple of payloads, at C speed."""
+    if index.shape[0] == len(items):
+        return items
+    if index.shape[0] == 1:
+        return (items[int(index[0])],)
+    picked: tuple[bytes, ...] = itemgetter(*index.tolist())(items)
+    return picked
 
 
 def _select_topics(
@@ -221,29 +231,38 @@ class _TopicDecoder:
         if len(self._pending) >= CHUNK_MESSAGES:
             self._flush()
 
-    def add_many(self, raws: list[bytes]) -> None:
-        self._pending.extend(raws)
-        if len(self._pending) >= CHUNK_MESSAGES:
-            self._flush()
-
     def _flush(self) -> None:
         pending, self._pending = self._pending, []
-        if not pending:
+        if pending:
+            sizes = np.fromiter(map(len, pending), dtype=np.int64, count=len(pending))
+            self.add_rows(sizes, pending)
+
+    def add_rows(self, sizes: NDArray[np.int64], payloads: Sequence[bytes]) -> None:
+        """Decode consecutive payloads (their byte sizes given), keeping their order."""
+        n = len(payloads)
+        if n == 0:
             return
-        sizes = np.fromiter(map(len, pending), dtype=np.int64, count=len(pending))
-        stamps = np.empty(len(pending), dtype=np.int64)
-        body = np.empty((len(pending), self.keep.shape[0]), dtype=np.float64)
+        if sizes.min() == sizes.max():  # the usual case: one layout for the whole chunk
+            block = self._decode_group(payloads, int(sizes[0]))
+            self._append(block.stamp_ns, block.body[:, self.keep], block.frame_id)
+            return
+        stamps = np.empty(n, dtype=np.int64)
+        body = np.empty((n, self.keep.shape[0]), dtype=np.float64)
+        frame_id = ''
         for size in np.unique(sizes):
             index = np.flatnonzero(sizes == size)
-            group = [pending[i] for i in index] if index.shape[0] < len(pending) else pending
-            block = self._decode_group(group, int(size))
+            block = self._decode_group(_gather(payloads, index), int(size))
             stamps[index], body[index] = block.stamp_ns, block.body[:, self.keep]
-            if not self.frame_id and block.frame_id:
-                self.frame_id = block.frame_id
+            frame_id = frame_id or block.frame_id
+        self._append(stamps, body, frame_id)
+
+    def _append(self, stamps: NDArray[np.int64], body: NDArray[np.float64], frame_id: str) -> None:
         self._stamps.append(stamps)
         self._bodies.append(body)
+        if not self.frame_id and frame_id:
+            self.frame_id = frame_id
 
-    def _decode_group(self, group: list[bytes], size: int) -> cdr.DecodedBlock:
+    def _decode_group(self, group: Sequence[bytes], size: int) -> cdr.DecodedBlock:
         joined = b''.join(group)
         for frame_len in cdr.frame_id_bytes_for_size(size, self.body_f64):
             block = cdr.decode_block(joined, frame_len, self.body_f64)
@@ -262,7 +281,7 @@ class _TopicDecoder:
         return ImuSeries(stamps, self.frame_id, body[:, 0:4], body[:, 4:7], body[:, 7:10])
 
 
-def _deserialise(group: list[bytes], msgtype: str, body_f64: int) -> cdr.DecodedBlock:
+def _deserialise(group: Sequence[bytes], msgtype: str, body_f64: int) -> cdr.DecodedBlock:
     """The generic (one object per message) path for payloads that break the fixed layout."""
     store = _typestore()
     stamps = np.empty(len(group), dtype=np.int64)

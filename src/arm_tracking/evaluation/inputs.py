@@ -48,15 +48,15 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
     else:
         needed += list(config.kinematics.imu_topics.values())
     csv_refs = {j: m.reference for j, m in config.joints.items() if m.reference.startswith('csv:')}
+    marker_refs = {
+        j: _marker_id(j, m.reference)
+        for j, m in config.joints.items()
+        if m.reference.startswith('marker:')
+    }
     for joint, m in config.joints.items():
-        if m.reference.startswith('marker:'):
-            raise EvaluationError(
-                f'joints.{joint}.reference {m.reference!r}: labeled-marker references are not '
-                'supported by this version (map the joint to a rigid body topic or a Motive CSV)'
-            )
-        if joint not in csv_refs:
+        if joint not in csv_refs and joint not in marker_refs:
             needed.append(m.reference)
-    _require(bag, topics, needed)
+    _require(bag, topics, needed + ([config.markers_topic] if marker_refs else []))
     if csv_refs and config.reference_csv is None:
         raise EvaluationError('joints use csv: references but reference_csv is not set')
     try:
@@ -75,9 +75,19 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
     reference = {
         j: _pose_track(series[m.reference], m.reference)
         for j, m in config.joints.items()
-        if j not in csv_refs
+        if j not in csv_refs and j not in marker_refs
     }
     del series
+    if marker_refs:
+        from arm_tracking.bagio.markers import read_marker_tracks
+
+        try:
+            markers = read_marker_tracks(bag, config.markers_topic, marker_refs.values())
+        except BagError as exc:
+            raise EvaluationError(str(exc)) from exc
+        for j, marker_id in marker_refs.items():
+            name = f'{config.markers_topic} marker {marker_id}'
+            reference[j] = _pose_track(markers[marker_id], name)
     if csv_refs:
         reference.update(_csv_tracks(config, csv_refs, estimate))
         notes.append(
@@ -85,6 +95,15 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
             'IMU-side stamp; use temporal xcorr with a large enough max_offset_s'
         )
     return Inputs(estimate, reference, kind, notes)
+
+
+def _marker_id(joint: str, reference: str) -> int:
+    try:
+        return int(reference.removeprefix('marker:'), 0)
+    except ValueError as exc:
+        raise EvaluationError(
+            f'joints.{joint}.reference {reference!r}: expected marker:<NatNet marker id>'
+        ) from exc
 
 
 def _estimate_kind(bag: Path, topics: Mapping[str, str], config: EvaluationConfig) -> str:

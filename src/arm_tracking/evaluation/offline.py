@@ -19,17 +19,18 @@ def evaluate_bag(
     temporal: str | None = None,
     *,
     progress: Progress | None = None,
+    parallel: bool = False,
 ) -> EvaluationResult:
     """Evaluate ``bag``; write the results folder when ``out_dir`` is given.
 
     ``spatial`` / ``temporal`` override the config's methods. Raises EvaluationError with a
     message naming the problem (missing topic with the bag's topics, too few samples, no time
-    overlap, degenerate geometry or signals).
+    overlap, degenerate geometry or signals). ``parallel``: see ``write_results``.
     """
     config = config.with_methods(spatial, temporal)
     inputs = load_inputs(Path(bag), config, progress)
     result = evaluate_tracks(inputs.estimate, inputs.reference, config, source=str(bag))
     result.notes[:0] = inputs.notes
     if out_dir is not None:
-        write_results(result, Path(out_dir), plots=config.plots)
+        write_results(result, Path(out_dir), plots=config.plots, parallel=parallel)
     return result

@@ -18,23 +18,54 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_tracking.evaluation.pipeline import EvaluationResult
+from arm_tracking.evaluation.textformat import Choice, Field, Fixed, format_rows
 
 FloatArray = NDArray[np.float64]
 PLOT_MAX_POINTS = 4000  # per line: a figure shows no more, and Agg time grows with points
 
 
-def write_results(result: EvaluationResult, out_dir: Path, plots: bool = True) -> Path:
-    """Write the whole results folder and return its path."""
+def write_results(
+    result: EvaluationResult, out_dir: Path, plots: bool = True, parallel: bool = False
+) -> Path:
+    """Write the whole results folder and return its path.
+
+    ``parallel``: write errors.csv and the TUM files in a forked child process while this one
+    draws the figures (both are CPU bound; a second core halves the wait). Only for
+    single-threaded callers such as the command line: forking a process with running threads
+    (a ROS node) is unsafe.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / 'metrics.json').write_text(json.dumps(result.metrics, indent=2) + '\n')
-    write_errors_csv(result, out_dir / 'errors.csv')
-    write_tum(result, out_dir / 'tum')
+    child = _fork_tables(result, out_dir) if parallel and plots else None
+    if child is None:
+        write_tables(result, out_dir)
     figures: list[str] = []
     if plots:
         figures = write_plots(result, out_dir)
+    if child is not None:
+        child.join()
+        if child.exitcode != 0:
+            raise OSError(f'{out_dir}: writing errors.csv / tum/ failed in the child process')
     (out_dir / 'report.md').write_text(report_markdown(result, figures))
     return out_dir
+
+
+def write_tables(result: EvaluationResult, out_dir: Path) -> None:
+    write_errors_csv(result, out_dir / 'errors.csv')
+    write_tum(result, out_dir / 'tum')
+
+
+def _fork_tables(result: EvaluationResult, out_dir: Path) -> Any:
+    import multiprocessing
+
+    if 'fork' not in multiprocessing.get_all_start_methods():
+        return None
+    child = multiprocessing.get_context('fork').Process(
+        target=write_tables, args=(result, out_dir), daemon=True
+    )
+    child.start()
+    return child
 
 
 def write_errors_csv(result: EvaluationResult, path: Path) -> None:
@@ -47,39 +78,28 @@ def write_errors_csv(result: EvaluationResult, path: Path) -> None:
         blocks.append(np.column_stack([t, np.full(t.shape[0], k), e, np.linalg.norm(e, axis=1)]))
     table = np.vstack(blocks) if blocks else np.zeros((0, 6))
     table = table[np.lexsort((table[:, 1], table[:, 0]))]
-    row_formats = [f'%.6f,{name},%.9f,%.9f,%.9f,%.9f' for name in names]
-    with path.open('w') as f:
-        f.write('t,joint,ex,ey,ez,e_norm\n')
-        _write_formatted(
-            f,
-            table,
-            lambda part: [row_formats[int(k)] for k in part[:, 1]],
-            np.array([0, 2, 3, 4, 5]),
-        )
-
-
-def _write_formatted(
-    f: Any, table: FloatArray, row_formats: Any, columns: NDArray[np.intp]
-) -> None:
-    """Rows through one ``%`` format call per chunk (C speed, no Python code per value)."""
-    chunk = 50_000
-    for start in range(0, table.shape[0], chunk):
-        part = table[start : start + chunk]
-        template = '\n'.join(row_formats(part)) + '\n'
-        f.write(template % tuple(part[:, columns].ravel().tolist()))
+    joint = Choice(table[:, 1].astype(np.intp), names)
+    fields: list[Field] = [Fixed(table[:, 0], 6), ',', joint]
+    for c in range(2, 6):
+        fields += [',', Fixed(table[:, c], 9)]
+    with path.open('wb') as f:
+        f.write(b't,joint,ex,ey,ez,e_norm\n')
+        f.write(format_rows(fields, table.shape[0]))
 
 
 def write_tum(result: EvaluationResult, tum_dir: Path) -> None:
+    """``t x y z qx qy qz qw`` per matched sample (identity orientation: joint positions)."""
     tum_dir.mkdir(parents=True, exist_ok=True)
-    row = '%.6f %.9f %.9f %.9f 0 0 0 1'
     for joint, r in result.joints.items():
         for name, positions in (
             ('optitrack', r.reference_m),
             ('imu_arm_base', r.estimate_arm_base_m),
         ):
-            table = np.column_stack([r.t_s, positions])
-            with (tum_dir / f'{joint}_{name}.tum').open('w') as f:
-                _write_formatted(f, table, lambda part: [row] * part.shape[0], np.arange(4))
+            fields: list[Field] = [Fixed(r.t_s, 6)]
+            for c in range(3):
+                fields += [' ', Fixed(positions[:, c], 9)]
+            fields.append(' 0 0 0 1')
+            (tum_dir / f'{joint}_{name}.tum').write_bytes(format_rows(fields, r.t_s.shape[0]))
 
 
 def _decimate(n: int) -> slice:

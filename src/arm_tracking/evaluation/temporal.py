@@ -101,13 +101,41 @@ def _zscore(signal: FloatArray) -> FloatArray | None:
     return out
 
 
+def cross_correlation(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Full cross-correlation c[k] = sum_n a[n + k] b[n] for k = -(len(b) - 1) .. len(a) - 1,
+    by FFT (numpy only; the same as ``scipy.signal.correlate(a, b, 'full')``)."""
+    n = a.shape[0] + b.shape[0] - 1
+    size = 1 << (n - 1).bit_length()
+    spectrum = np.fft.rfft(a, size) * np.conj(np.fft.rfft(b, size))
+    full = np.fft.irfft(spectrum, size)
+    # lags -(len(b) - 1) .. -1 wrap to the end of the circular result
+    return np.concatenate([full[size - (b.shape[0] - 1) :], full[: a.shape[0]]])
+
+
+def golden_section_minimum(
+    f: Callable[[float], float], lo: float, hi: float, tolerance: float
+) -> float:
+    """Minimum of a unimodal function on [lo, hi] by golden-section search."""
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = lo, hi
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > tolerance:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = f(d)
+    return 0.5 * (a + b)
+
+
 def xcorr(
     imu: Mapping[str, Track], optitrack: Mapping[str, Track], options: XcorrOptions
 ) -> TimeAlignment:
     """Offset (and optionally skew) from the cross-correlation of joint speeds."""
-    from scipy.optimize import minimize_scalar
-    from scipy.signal import correlate
-
     joints = [j for j in imu if j in optitrack]
     h, gap = options.smoothing_s, options.gap_limit_s
     step = max(
@@ -131,8 +159,8 @@ def xcorr(
         zi, zo = _zscore(si), _zscore(so)
         if zi is None or zo is None or gi.shape[0] < 2 or go.shape[0] < 2:
             continue
-        corr = correlate(zo, zi, mode='full', method='fft')
-        count = correlate(np.isfinite(so).astype(float), np.isfinite(si).astype(float), 'full')
+        corr = cross_correlation(zo, zi)
+        count = cross_correlation(np.isfinite(so).astype(float), np.isfinite(si).astype(float))
         k = np.arange(-(gi.shape[0] - 1), go.shape[0])
         offsets = go[0] - gi[0] + k * step
         keep = np.abs(offsets) <= options.max_offset_s
@@ -194,14 +222,9 @@ def xcorr(
         return cost
 
     def refine(center: float, window: tuple[float, float] | None) -> float:
-        cost = cost_factory(window)
-        result = minimize_scalar(
-            cost,
-            bounds=(center - 2 * step, center + 2 * step),
-            method='bounded',
-            options={'xatol': 1e-6},
+        return golden_section_minimum(
+            cost_factory(window), center - 2 * step, center + 2 * step, tolerance=1e-6
         )
-        return float(result.x)
 
     offset = refine(coarse, None)
     skew = 0.0
