@@ -19,6 +19,7 @@
     magnetic_field_au_tesla: 5.0e-05         # local field strength = 1 a.u. of the MTi output
     use_device_clock: true      # stamps from the device sample clock (jitter/drift filtered)
     clock_time_constant_s: 20.0
+    read_interval_s: 0.005      # batch port reads (<= 200/s); latency <= 5 ms, stamps unaffected
     reconnect_min_s: 0.2
     reconnect_max_s: 5.0
     stale_after_s: 1.0
