@@ -163,13 +163,12 @@ def _read_sqlite(
                 continue
             marks = ','.join('?' * len(ids))
             cursor = con.execute(
-                f'SELECT topic_id, length(data), data FROM messages WHERE topic_id IN ({marks})',
-                tuple(ids),
+                f'SELECT topic_id, data FROM messages WHERE topic_id IN ({marks})', tuple(ids)
             )
             while rows := cursor.fetchmany(CHUNK_MESSAGES):
-                topic_ids, lengths, payloads = zip(*rows, strict=True)
+                topic_ids, payloads = zip(*rows, strict=True)
                 tid = np.fromiter(topic_ids, dtype=np.int64, count=len(rows))
-                sizes = np.fromiter(lengths, dtype=np.int64, count=len(rows))
+                sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=len(rows))
                 for i, name in ids.items():
                     index = np.flatnonzero(tid == i)
                     if index.shape[0]:
@@ -225,6 +224,7 @@ class _TopicDecoder:
         self._bodies: list[NDArray[np.float64]] = []
         self.frame_id = ''
         self.fallback_messages = 0
+        self._frame_len: dict[int, int] = {}  # message size -> frame_id length that decoded
 
     def add(self, raw: bytes | memoryview) -> None:
         self._pending.append(raw if isinstance(raw, bytes) else bytes(raw))
@@ -264,9 +264,12 @@ class _TopicDecoder:
 
     def _decode_group(self, group: Sequence[bytes], size: int) -> cdr.DecodedBlock:
         joined = b''.join(group)
-        for frame_len in cdr.frame_id_bytes_for_size(size, self.body_f64):
+        known = self._frame_len.get(size)
+        candidates = cdr.frame_id_bytes_for_size(size, self.body_f64)
+        for frame_len in ([known] if known is not None else []) + candidates:
             block = cdr.decode_block(joined, frame_len, self.body_f64)
             if block is not None:
+                self._frame_len[size] = frame_len
                 return block
         self.fallback_messages += len(group)
         return _deserialise(group, self.msgtype, self.body_f64)

@@ -29,43 +29,39 @@ def write_results(
 ) -> Path:
     """Write the whole results folder and return its path.
 
-    ``parallel``: write errors.csv and the TUM files in a forked child process while this one
-    draws the figures (both are CPU bound; a second core halves the wait). Only for
-    single-threaded callers such as the command line: forking a process with running threads
-    (a ROS node) is unsafe.
+    ``parallel``: draw the figures in a forked child process while this one writes the tables
+    (both CPU bound; a second core shortens the wait). Only for single-threaded callers such as
+    the command line: forking a process with running threads (a ROS node) is unsafe.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / 'metrics.json').write_text(json.dumps(result.metrics, indent=2) + '\n')
-    child = _fork_tables(result, out_dir) if parallel and plots else None
-    if child is None:
-        write_tables(result, out_dir)
-    figures: list[str] = []
-    if plots:
-        figures = write_plots(result, out_dir)
+    child = _fork(write_plots, result, out_dir) if parallel and plots else None
+    write_errors_csv(result, out_dir / 'errors.csv')
+    write_tum(result, out_dir / 'tum')
+    figures: list[str] = figure_names(result) if plots else []
     if child is not None:
         child.join()
         if child.exitcode != 0:
-            raise OSError(f'{out_dir}: writing errors.csv / tum/ failed in the child process')
+            raise OSError(f'{out_dir}: drawing the figures failed in the child process')
+    elif plots:
+        write_plots(result, out_dir)
     (out_dir / 'report.md').write_text(report_markdown(result, figures))
     return out_dir
 
 
-def write_tables(result: EvaluationResult, out_dir: Path) -> None:
-    write_errors_csv(result, out_dir / 'errors.csv')
-    write_tum(result, out_dir / 'tum')
-
-
-def _fork_tables(result: EvaluationResult, out_dir: Path) -> Any:
+def _fork(target: Any, *args: Any) -> Any:
     import multiprocessing
 
     if 'fork' not in multiprocessing.get_all_start_methods():
         return None
-    child = multiprocessing.get_context('fork').Process(
-        target=write_tables, args=(result, out_dir), daemon=True
-    )
+    child = multiprocessing.get_context('fork').Process(target=target, args=args, daemon=True)
     child.start()
     return child
+
+
+def figure_names(result: EvaluationResult) -> list[str]:
+    return [f'error_{joint}.png' for joint in result.joints] + ['trajectories_3d.png']
 
 
 def write_errors_csv(result: EvaluationResult, path: Path) -> None:
@@ -113,7 +109,6 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    names: list[str] = []
     t0 = min((float(r.t_s[0]) for r in result.joints.values() if r.t_s.shape[0]), default=0.0)
     for joint, r in result.joints.items():
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 6.5))
@@ -145,7 +140,6 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
         name = f'error_{joint}.png'
         fig.savefig(out_dir / name, dpi=80)
         plt.close(fig)
-        names.append(name)
 
     fig = plt.figure(figsize=(8, 7))
     ax = fig.add_subplot(projection='3d')
@@ -167,8 +161,7 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     ax.legend(fontsize=8)
     fig.savefig(out_dir / 'trajectories_3d.png', dpi=80)
     plt.close(fig)
-    names.append('trajectories_3d.png')
-    return names
+    return figure_names(result)
 
 
 def _mm(value: float) -> str:
