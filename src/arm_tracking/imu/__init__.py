@@ -1,0 +1,60 @@
+"""IMU protocols and the driver's pure logic (no rclpy): Xsens Xbus / MTData2, the home-made
+Bluetooth IMU's line protocol, WitMotion frames, device-clock stamping and REP 145 covariances.
+
+Module map (one job each):
+  xbus_ids        protocol constants (message ids, errors, baud codes, data ids, flags)
+  xbus_frame      frame encode/decode and checksum
+  xbus_messages   configuration payloads and command frames
+  mtdata2_types   what each data identifier carries
+  mtdata2_decode  MTData2 decoding with per-shape compiled layouts
+  mtdata2_encode  MTData2 encoding (simulator, tests)
+  enu             NED / NWU -> ENU conversions
+  xbus_reader     incremental stream reader with resync and counters
+  xbus_config     driver output configuration and required baud rate
+  xbus_session    configuring a device over a serial port
+  xbus_imu        MTData2 -> ImuSample
+  line_protocol   the text line protocol
+  witmotion       WitMotion 0x55 frames
+  clock_filter    device clock -> host time
+  covariance      REP 145 covariance matrices
+  serial_link     one port on its own thread: open, configure, read, stamp, reconnect
+  link_health     diagnostics level and message
+"""
+
+from arm_tracking.imu.clock_filter import ClockFilter, TickUnwrapper
+from arm_tracking.imu.covariance import NOT_PROVIDED, diagonal_covariance
+from arm_tracking.imu.imu_sample import ImuSample
+from arm_tracking.imu.line_protocol import LineFormat, LineImuParser, format_line
+from arm_tracking.imu.mtdata2_decode import Mtdata2Decoder, decode_mtdata2
+from arm_tracking.imu.mtdata2_encode import encode_mtdata2
+from arm_tracking.imu.witmotion import WitMotionParser
+from arm_tracking.imu.xbus_frame import Frame, FrameError, decode_frame, encode_frame
+from arm_tracking.imu.xbus_imu import XbusImu
+from arm_tracking.imu.xbus_reader import XbusCounters, XbusMessage, XbusReader
+from arm_tracking.imu.xbus_session import DeviceInfo, XbusSession, XbusSessionError
+
+__all__ = [
+    'NOT_PROVIDED',
+    'ClockFilter',
+    'DeviceInfo',
+    'Frame',
+    'FrameError',
+    'ImuSample',
+    'LineFormat',
+    'LineImuParser',
+    'Mtdata2Decoder',
+    'TickUnwrapper',
+    'WitMotionParser',
+    'XbusCounters',
+    'XbusImu',
+    'XbusMessage',
+    'XbusReader',
+    'XbusSession',
+    'XbusSessionError',
+    'decode_frame',
+    'decode_mtdata2',
+    'diagonal_covariance',
+    'encode_frame',
+    'encode_mtdata2',
+    'format_line',
+]
