@@ -193,7 +193,10 @@ class ImuSerialLink:
         self.clock_filter.reset()
         if isinstance(self.parser, XbusImu) and s.configure_device:
             session = XbusSession(
-                self._port, reader=self.parser.reader, log=lambda text: self.log('info', text)
+                self._port,
+                reader=self.parser.reader,
+                log=lambda text: self.log('info', text),
+                should_stop=self._stop.is_set,
             )
             self.device_info = session.configure(
                 s.rate_hz, s.with_magnetic_field, baud=s.target_baud

@@ -78,6 +78,7 @@ class XbusSession:
     wakeup_timeout_s: float = 2.0
     clock: Callable[[], float] = time.monotonic
     log: Callable[[str], None] = lambda _text: None
+    should_stop: Callable[[], bool] = lambda: False  # e.g. the node is shutting down
     _backlog: list[XbusMessage] = field(default_factory=list)
 
     # --- low level --------------------------------------------------------------------------
@@ -89,6 +90,8 @@ class XbusSession:
             return out
         deadline = self.clock() + timeout_s
         while self.clock() < deadline:
+            if self.should_stop():
+                raise XbusSessionError('configuration aborted: shutting down')
             data = self.port.read(max(1, self.port.in_waiting))
             if data:
                 messages = self.reader.feed(data)

@@ -8,6 +8,8 @@ listened to), ``line`` (the home-made Bluetooth IMU's text lines), ``witmotion``
   diagnostics timer. Messages are published from that thread.
 - Stamps are measurement times on this node's clock: the device sample clock mapped through a
   jitter/drift filter (arrival times when the protocol carries no clock).
+- ``imu/data`` carries samples with an orientation (all Xsens and WitMotion samples; line
+  formats with ``qw qx qy qz``); ``imu/data_raw`` every sample with rates or accelerations.
 - Orientation is the sensor frame's orientation in ENU (REP 103, x, y, z, w). The mounting
   rotation (segment -> sensor) is not applied here: ``arm_kinematics`` takes it from its config,
   so this topic always describes the sensor itself.
