@@ -69,7 +69,7 @@
     frame_id: optitrack
     rigid_bodies: ''                 # 'motive_name[:published_name], ...'; empty: all bodies
     publish_markers: true
-    marker_rate_hz: 30.0             # /optitrack/markers is for viewing; 0: every frame
+    marker_rate_hz: 10.0             # /optitrack/markers is for viewing; 0: every frame
     publish_tf: true
     silence_timeout_s: 0.5           # no frame this long: handshake again
     keepalive_period_s: 1.0          # unicast keep-alive

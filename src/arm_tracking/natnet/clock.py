@@ -53,6 +53,9 @@ class ClockSync:
         self.window_ns = int(window_s * 1e9)
         self.jump_tolerance_ns = int(jump_tolerance_s * 1e9)
         self.max_transit_ns = int(max_transit_s * 1e9)
+        # Sliding-window minima as monotonic deques (O(1) per sample at 360 Hz): each deque is
+        # ordered by arrival and its key (rtt, resp. bound) increases front to back, so the front
+        # is the window's minimum.
         self._echo: deque[tuple[int, int, int]] = deque()  # (host received ns, rtt ns, offset)
         self._transmit: deque[tuple[int, int]] = deque()  # (host received ns, offset + transit)
         self.resets = 0
@@ -72,7 +75,10 @@ class ClockSync:
         if rtt < 0:
             return
         offset = sent_host_ns + rtt // 2 - self.ticks_to_ns(server_ticks)
-        self._echo.append((received_host_ns, rtt, offset))
+        echo = self._echo
+        while echo and echo[-1][1] >= rtt:
+            echo.pop()
+        echo.append((received_host_ns, rtt, offset))
         self._expire(received_host_ns)
 
     def add_transmit(self, transmit_ticks: int, received_host_ns: int) -> None:
@@ -83,7 +89,10 @@ class ClockSync:
             current - self.jump_tolerance_ns <= bound <= current + self.max_transit_ns
         ):
             self.reset()  # negative or absurd transit: the server clock jumped (restart)
-        self._transmit.append((received_host_ns, bound))
+        transmit = self._transmit
+        while transmit and transmit[-1][1] >= bound:
+            transmit.pop()
+        transmit.append((received_host_ns, bound))
         self._expire(received_host_ns)
 
     def _expire(self, now_ns: int) -> None:
@@ -96,9 +105,9 @@ class ClockSync:
     def offset_ns(self) -> int | None:
         """host_ns - server_ns, or None before any sample."""
         if self._echo:
-            return min(self._echo, key=lambda e: e[1])[2]
+            return self._echo[0][2]
         if self._transmit:
-            return min(b for _, b in self._transmit)
+            return self._transmit[0][1]
         return None
 
     @property
@@ -107,7 +116,7 @@ class ClockSync:
 
     @property
     def echo_rtt_ns(self) -> int | None:
-        return min(e[1] for e in self._echo) if self._echo else None
+        return self._echo[0][1] if self._echo else None
 
     def to_host_ns(self, ticks: int) -> int | None:
         offset = self.offset_ns()

@@ -250,9 +250,11 @@ def decode_packet(data: bytes, version: Version | tuple[int, ...] | None = None)
             f'datagram of {len(data)} bytes is shorter than the 4-byte header', offset=0
         )
     message_id, size = HEADER.unpack_from(data, 0)
-    name = MESSAGE_NAMES.get(message_id, f'message {message_id}')
-    if message_id not in MESSAGE_NAMES:
-        raise NatNetError(f'unknown message id {message_id}', message=name, offset=0)
+    name = MESSAGE_NAMES.get(message_id)
+    if name is None:
+        raise NatNetError(
+            f'unknown message id {message_id}', message=f'message {message_id}', offset=0
+        )
     if size != len(data) - 4:
         raise NatNetError(
             f'header says {size} payload bytes but the datagram carries {len(data) - 4}',

@@ -8,7 +8,7 @@ Publishes (DESIGN.md section 3), all in frame ``frame_id`` (default ``optitrack`
 - ``/optitrack/markers`` (visualization_msgs/MarkerArray): one SPHERE per labeled marker,
   ``ns`` = the Motive model (rigid body) name or ``unlabeled``, ``id`` = the NatNet marker id
   (model id << 16 | marker index), scale = marker size, red when occluded, lifetime 0.2 s,
-  at most ``marker_rate_hz`` (default 30 Hz: it is for viewing; poses go out every frame);
+  at most ``marker_rate_hz`` (default 10 Hz: it is for viewing; poses go out every frame);
 - ``/diagnostics``: frame rate, frame-number-gap drops, decode errors, latencies, server and
   NatNet versions, clock-sync state, invalid-body count, restarts.
 
@@ -24,6 +24,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from builtin_interfaces.msg import Duration, Time
@@ -76,7 +77,7 @@ PARAMETERS: tuple[Param, ...] = (
     Param('publish_markers', True, 'publish labeled markers on /optitrack/markers'),
     Param(
         'marker_rate_hz',
-        30.0,
+        10.0,
         'maximum /optitrack/markers rate (a MarkerArray of 20 markers costs ~2 ms to '
         'publish from Python); 0: every frame',
         unit='Hz',
@@ -174,7 +175,7 @@ class NatNetBridgeNode(Node):
                 echo_period_s=p['echo_period_s'],
             ),
             on_frame=self._on_frame,
-            host_clock_ns=lambda: self.get_clock().now().nanoseconds,
+            host_clock_ns=self._host_clock(),
             on_models=self._on_models,
         )
         self._client.open()
@@ -184,6 +185,15 @@ class NatNetBridgeNode(Node):
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._receive, name='natnet-receive', daemon=True)
         self._thread.start()
+
+    def _host_clock(self) -> Callable[[], int]:
+        """This node's clock in ns. Without use_sim_time (read at start-up) ROS time is the
+        system clock, and time.time_ns reads it ~20x faster than Clock.now() (the receive thread
+        stamps every datagram)."""
+        if self.get_parameter('use_sim_time').value:
+            clock = self.get_clock()
+            return lambda: clock.now().nanoseconds
+        return time.time_ns
 
     # --- receive thread --------------------------------------------------------------------
 
