@@ -170,13 +170,16 @@ def imu_joint_tracks(
         keep = np.ones(ts.shape[0], dtype=bool)
         keep[1:] = np.diff(ts) > 0
         ts = ts[keep]
-        q, ok = interpolate_orientations(
-            ts, s.orientation_xyzw[order][keep], t, config.gap_limit_s
-        )
+        q_s = s.orientation_xyzw[order][keep]
+        w_s = s.angular_velocity_rad_s[order][keep]
+        if np.array_equal(ts, t):  # sampled together (one clock): nothing to interpolate
+            q, w = q_s, w_s
+            ok = np.all(np.isfinite(q), axis=1)
+        else:
+            q, ok = interpolate_orientations(ts, q_s, t, config.gap_limit_s)
+            w = interpolate_positions(ts, w_s, t, config.gap_limit_s)
         orientations[segment] = q
-        rates[segment] = interpolate_positions(
-            ts, s.angular_velocity_rad_s[order][keep], t, config.gap_limit_s
-        )
+        rates[segment] = w
         valid &= ok
     a, b = config.kinematics.calibration_window_s
     window = valid & (t >= t[0] + a) & (t <= t[0] + b)

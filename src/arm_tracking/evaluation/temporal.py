@@ -39,7 +39,7 @@ FloatArray = NDArray[np.float64]
 
 TEMPORAL_METHODS = ('none', 'paper', 'xcorr')
 MIN_SKEW_WINDOW_S = 5.0
-REFINE_MAX_POINTS = 30_000  # per joint, for the continuous offset refinement
+REFINE_MAX_POINTS = 15_000  # per joint, for the continuous offset refinement
 PAPER_WEIGHTS = {'shoulder': 0.6, 'elbow': 0.3, 'wrist': 0.1}
 
 
@@ -223,7 +223,7 @@ def xcorr(
 
     def refine(center: float, window: tuple[float, float] | None) -> float:
         return golden_section_minimum(
-            cost_factory(window), center - 2 * step, center + 2 * step, tolerance=1e-6
+            cost_factory(window), center - 2 * step, center + 2 * step, tolerance=1e-5
         )
 
     offset = refine(coarse, None)
