@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from arm_tracking.natnet.clock import ClockSync
 
@@ -98,3 +100,33 @@ def test_nothing_before_the_first_sample():
 def test_zero_frequency_is_refused():
     with pytest.raises(ValueError, match='clock frequency must be positive'):
         ClockSync(0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    # arrivals in order (transit below the frame period), as a socket delivers them
+    transits_us=st.lists(st.integers(0, 2700), min_size=1, max_size=300),
+    rtts_us=st.lists(st.integers(0, 5000), max_size=20),
+)
+def test_window_minima_equal_brute_force(transits_us, rtts_us):
+    clock = ClockSync(FREQ, window_s=0.2)
+    t = 9_000_000_000_000
+    period = 2_777_778  # 360 Hz
+    seen = []
+    echoes = []
+    for k, transit in enumerate(transits_us):
+        now = t + k * period
+        clock.add_transmit(server_ticks(now), now + transit * 1000)
+        seen.append((now + transit * 1000, transit))
+        if k < len(rtts_us):
+            rtt = rtts_us[k] * 1000
+            clock.add_echo(now - rtt, server_ticks(now - rtt // 2), now)
+            echoes.append((now, rtt))
+    last = seen[-1][0]
+    window = [tr for when, tr in seen if when >= last - 200_000_000]
+    recent_echoes = [rtt for when, rtt in echoes if when >= last - 200_000_000]
+    if recent_echoes:
+        assert clock.echo_rtt_ns == min(recent_echoes)
+        assert clock.offset_ns() == pytest.approx(OFFSET_NS, abs=2_000)
+    else:
+        assert clock.offset_ns() == pytest.approx(OFFSET_NS + 1000 * min(window), abs=1_000)
