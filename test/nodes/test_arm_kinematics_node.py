@@ -3,6 +3,7 @@ diagnostics out; calibration through ~/calibrate; parameter validation at start-
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 
@@ -199,10 +200,13 @@ def test_calibrate_refuses_when_the_arm_moves_or_a_segment_is_silent(ros):
     assert 'moved' in response.message and '0.800 rad/s' in response.message
 
     del player.pubs['hand']  # no hand samples: no time-aligned sets at all
+    time.sleep(0.3)  # let hand messages still in flight arrive before the next call
     with player:
         response = ros.call(Trigger, '/arm_kinematics/calibrate', Trigger.Request())
     assert not response.success
-    assert "no samples from ['hand']" in response.message
+    assert 'no complete 0.2 s N-pose window' in response.message
+    counts = dict(re.findall(r'(upper_arm|forearm|hand) (\d+)', response.message))
+    assert int(counts['hand']) < 5 < int(counts['upper_arm'])
 
 
 def test_samples_beyond_the_sync_tolerance_are_skipped_and_reported(ros):

@@ -306,12 +306,16 @@ class ArmKinematicsNode(Node):
         if not self._recorder_done.wait(timeout_s):
             with self._lock:
                 recorder, self._recorder = self._recorder, None
-            silent = [s for s in self._segments if self._received[s] == received_before[s]]
+            during = {s: self._received[s] - received_before[s] for s in self._segments}
+            silent = [s for s, n in during.items() if n == 0]
+            counts = ', '.join(f'{s} {n}' for s, n in during.items())
             response.success = False
             response.message = (
                 f'refused: no complete {self._window_ns / 1e9:g} s N-pose window within '
                 f'{timeout_s:g} s ({0 if recorder is None else recorder.count} time-aligned '
-                f'sample sets' + (f'; no samples from {silent}' if silent else '') + ')'
+                f'sample sets; samples received meanwhile: {counts}'
+                + (f'; no samples from {silent}' if silent else '')
+                + ')'
             )
             return response
         response.success, response.message = self._last_result
