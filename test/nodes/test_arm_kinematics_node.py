@@ -134,6 +134,7 @@ def test_tf_tree_poses_and_joint_states_are_published_at_the_measurement_time(ro
         got_js = joints.wait_for(1, timeout_s=5.0)[0]
         got_poses = {j: c.wait_for(1, timeout_s=5.0)[0] for j, c in poses.items()}
         got_markers = markers.wait_for(1, timeout_s=5.0)[0]
+    time.sleep(0.3)  # let in-flight messages drain: teardown must not destroy mid-callback
 
     published = set(player.published)
     chain = [(t.header.frame_id, t.child_frame_id) for t in got_tf.transforms]
