@@ -91,7 +91,7 @@ def read_bag(
         db_files, info = plain
         available = {t: ty for t, (ty, _) in info.items()}
         wanted = _select_topics(path, available, topics)
-        decoders = {t: _TopicDecoder(t, available[t]) for t in wanted}
+        decoders = {t: _TopicDecoder(t, available[t], info[t][1]) for t in wanted}
         total = sum(info[t][1] for t in wanted)
         done = _read_sqlite(db_files, decoders, total, progress)
     else:
@@ -100,7 +100,8 @@ def read_bag(
             wanted = _select_topics(path, available, topics)
             connections = [c for c in reader.connections if c.topic in wanted]
             total = sum(c.msgcount for c in connections)
-            decoders = {t: _TopicDecoder(t, available[t]) for t in wanted}
+            counts = {c.topic: c.msgcount for c in connections}
+            decoders = {t: _TopicDecoder(t, available[t], counts.get(t, 0)) for t in wanted}
             done = 0
             for connection, _, raw in reader.messages(connections=connections):
                 decoders[connection.topic].add(raw)
@@ -214,12 +215,17 @@ def _select_topics(
 class _TopicDecoder:
     """Collects raw payloads of one topic and decodes them chunk by chunk."""
 
-    def __init__(self, topic: str, msgtype: str) -> None:
+    def __init__(self, topic: str, msgtype: str, expected_count: int = 0) -> None:
         self.topic = topic
         self.msgtype = msgtype
         self.body_f64 = _BODY_F64[msgtype]
         self.keep = _KEEP[msgtype]
         self._pending: list[bytes] = []
+        # Filled in place when the bag says how many messages to expect (no concatenation copy
+        # at the end); chunks beyond that are kept aside and appended.
+        self._stamp_store = np.empty(expected_count, dtype=np.int64)
+        self._body_store = np.empty((expected_count, self.keep.shape[0]), dtype=np.float64)
+        self._filled = 0
         self._stamps: list[NDArray[np.int64]] = []
         self._bodies: list[NDArray[np.float64]] = []
         self.frame_id = ''
@@ -257,8 +263,14 @@ class _TopicDecoder:
         self._append(stamps, body, frame_id)
 
     def _append(self, stamps: NDArray[np.int64], body: NDArray[np.float64], frame_id: str) -> None:
-        self._stamps.append(stamps)
-        self._bodies.append(body)
+        n, room = stamps.shape[0], self._stamp_store.shape[0] - self._filled
+        if not self._stamps and n <= room:
+            self._stamp_store[self._filled : self._filled + n] = stamps
+            self._body_store[self._filled : self._filled + n] = body
+            self._filled += n
+        else:
+            self._stamps.append(stamps)
+            self._bodies.append(body)
         if not self.frame_id and frame_id:
             self.frame_id = frame_id
 
@@ -276,8 +288,11 @@ class _TopicDecoder:
 
     def finish(self) -> Series:
         self._flush()
-        stamps = np.concatenate(self._stamps) if self._stamps else np.zeros(0, np.int64)
-        body = np.concatenate(self._bodies) if self._bodies else np.zeros((0, self.keep.shape[0]))
+        stamps = self._stamp_store[: self._filled]
+        body = self._body_store[: self._filled]
+        if self._stamps:
+            stamps = np.concatenate([stamps, *self._stamps])
+            body = np.concatenate([body, *self._bodies])
         self._stamps, self._bodies = [], []
         if self.msgtype == POSE_STAMPED:
             return PoseSeries(stamps, self.frame_id, body[:, 0:3], body[:, 3:7])

@@ -165,13 +165,14 @@ def imu_joint_tracks(
     rates: dict[str, FloatArray] = {}
     valid = np.ones(t.shape[0], dtype=bool)
     for segment, s in series.items():
-        order = np.argsort(s.stamp_ns, kind='stable')
-        ts = _seconds(s.stamp_ns[order])
-        keep = np.ones(ts.shape[0], dtype=bool)
-        keep[1:] = np.diff(ts) > 0
-        ts = ts[keep]
-        q_s = s.orientation_xyzw[order][keep]
-        w_s = s.angular_velocity_rad_s[order][keep]
+        ts = _seconds(s.stamp_ns)
+        q_s, w_s = s.orientation_xyzw, s.angular_velocity_rad_s
+        if not np.all(np.diff(ts) > 0):  # unsorted or repeated stamps (copies only then)
+            order = np.argsort(s.stamp_ns, kind='stable')
+            ts = ts[order]
+            keep = np.ones(ts.shape[0], dtype=bool)
+            keep[1:] = np.diff(ts) > 0
+            ts, q_s, w_s = ts[keep], q_s[order][keep], w_s[order][keep]
         if np.array_equal(ts, t):  # sampled together (one clock): nothing to interpolate
             q, w = q_s, w_s
             ok = np.all(np.isfinite(q), axis=1)
