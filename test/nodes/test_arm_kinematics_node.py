@@ -232,6 +232,28 @@ def test_samples_beyond_the_sync_tolerance_are_skipped_and_reported(ros):
     assert joints.messages == []
 
 
+def test_invalid_orientations_are_rejected_and_counted(ros):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    make_node(ros)
+    joints = ros.collect(JointState, '/arm/joint_states')
+    diagnostics = ros.collect(DiagnosticArray, '/diagnostics')
+    player = ImuPlayer(ros)
+    player.orientations['forearm'] = np.zeros(4)  # imu/data without an orientation
+
+    def counted(msg) -> bool:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if int(values.get('forearm_invalid_orientation', 0)) > 5:
+                return int(values['upper_arm_invalid_orientation']) == 0
+        return False
+
+    with player:
+        diagnostics.wait_for(1, timeout_s=10.0, predicate=counted)
+    assert joints.messages == []
+
+
 def test_out_of_range_parameters_stop_the_node_naming_the_range(ros):
     from arm_tracking.nodes._params import ParameterError
 

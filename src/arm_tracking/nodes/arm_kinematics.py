@@ -192,6 +192,12 @@ class ArmKinematicsNode(Node):
         orientation = unit_orientation((o.x, o.y, o.z, o.w))
         if orientation is None or msg.orientation_covariance[0] == -1.0:
             self._invalid[segment] += 1
+            self.get_logger().warning(
+                f'/{segment}/imu/data: orientation ({o.x}, {o.y}, {o.z}, {o.w}) with covariance[0]'
+                f' = {msg.orientation_covariance[0]} is not a usable rotation; sample skipped '
+                f'({self._invalid[segment]} so far)',
+                throttle_duration_sec=5.0,
+            )
             return None
         w = msg.angular_velocity
         sample = Sample(_stamp_ns(msg.header.stamp), orientation, (w.x, w.y, w.z))
