@@ -45,12 +45,6 @@ def conj(q: Quat) -> Quat:
     return (-q[0], -q[1], -q[2], q[3])
 
 
-def axis_angle(axis: Vec, angle_rad: float) -> Quat:
-    """Rotation about a unit axis (quaternion.from_axis_angle)."""
-    s = math.sin(0.5 * angle_rad)
-    return (axis[0] * s, axis[1] * s, axis[2] * s, math.cos(0.5 * angle_rad))
-
-
 def mul_axis(a: Quat, k: int, s: float, c: float) -> Quat:
     """a ⊗ (s e_k, c) for a rotation about coordinate axis k (_soa.mul_axis)."""
     ax, ay, az, aw = a

@@ -74,18 +74,6 @@ def store(out: FloatArray, sl: slice, comps: Quat | FloatArray) -> None:
     out[sl] = np.asarray(comps).T
 
 
-def mul(a: Quat, b: Quat) -> Quat:
-    """a ⊗ b (Hamilton product)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
 def conj_mul(a: Quat, b: Quat) -> Quat:
     """a⁻¹ ⊗ b for unit a: the rotation of frame b relative to frame a."""
     ax, ay, az, aw = a
