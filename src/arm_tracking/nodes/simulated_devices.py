@@ -33,8 +33,8 @@ PARAMETERS: tuple[Param, ...] = (
           'directory where <segment> symlinks to the IMU pseudo-terminals are made'),
     Param('natnet_multicast', False, 'stream NatNet frames by multicast (False: unicast)'),
     Param('natnet_server_address', '127.0.0.1', 'address the Motive server binds'),
-    Param('natnet_command_port', 1510, 'Motive command port', '', 1, 65535),
-    Param('natnet_data_port', 1511, 'Motive data port', '', 1, 65535),
+    Param('natnet_command_port', 1510, 'Motive command port (0: a free port)', '', 0, 65535),
+    Param('natnet_data_port', 1511, 'Motive data port (0: a free port)', '', 0, 65535),
     Param('natnet_version', '3.0', 'NatNet protocol version streamed', choices=('3.0', '4.1')),
 )  # fmt: skip
 
