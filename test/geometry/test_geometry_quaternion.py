@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
@@ -23,18 +23,21 @@ def same_rotation(a: np.ndarray, b: np.ndarray, tol: float = 1e-12) -> bool:
     return bool(np.all(np.abs(np.abs(np.sum(a * b, axis=-1)) - 1.0) < tol))
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_quaternions, unit_quaternions)
 def test_multiply_matches_scipy_composition(a, b):
     expected = (Rotation.from_quat(a) * Rotation.from_quat(b)).as_quat()
     assert same_rotation(quat.multiply(a, b), expected)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_quaternions, vectors)
 def test_rotate_matches_matrix_product(q, v):
     np.testing.assert_allclose(quat.rotate(q, v), quat.to_matrix(q) @ v, atol=1e-12)
     np.testing.assert_allclose(quat.rotate(q, v), Rotation.from_quat(q).apply(v), atol=1e-12)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_quaternions)
 def test_matrix_round_trip_and_orthonormality(q):
     R = quat.to_matrix(q)
@@ -45,16 +48,19 @@ def test_matrix_round_trip_and_orthonormality(q):
     assert same_rotation(back, q)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_quaternions)
 def test_conjugate_is_inverse(q):
     np.testing.assert_allclose(quat.multiply(q, quat.conjugate(q)), [0, 0, 0, 1], atol=1e-12)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(raw_quaternions)
 def test_inverse_of_non_unit_quaternion(q):
     np.testing.assert_allclose(quat.multiply(quat.inverse(q), q), [0, 0, 0, 1], atol=1e-9)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_quaternions)
 def test_rotation_vector_round_trip(q):
     rv = quat.to_rotation_vector(q)

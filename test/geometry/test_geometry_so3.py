@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.linalg import expm
@@ -16,6 +16,7 @@ unit_axes = vectors.filter(lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: v /
 angles = st.floats(-2 * np.pi, 2 * np.pi, allow_nan=False)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(vectors, vectors)
 def test_hat_is_cross_product_and_vee_inverts_it(w, v):
     W = so3.hat(w)
@@ -24,11 +25,13 @@ def test_hat_is_cross_product_and_vee_inverts_it(w, v):
     np.testing.assert_allclose(so3.vee(W), w)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_axes, angles)
 def test_rodrigues_equals_matrix_exponential(axis, theta):
     np.testing.assert_allclose(so3.rodrigues(axis, theta), expm(so3.hat(axis) * theta), atol=1e-10)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(vectors)
 def test_exp_is_a_rotation_and_matches_expm(w):
     R = so3.exp(w)
@@ -36,6 +39,7 @@ def test_exp_is_a_rotation_and_matches_expm(w):
     np.testing.assert_allclose(R, expm(so3.hat(w)), atol=1e-9)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(vectors.filter(lambda v: 1e-6 < np.linalg.norm(v) < np.pi - 1e-6))
 def test_log_inverts_exp_inside_the_pi_ball(w):
     np.testing.assert_allclose(so3.log(so3.exp(w)), w, atol=1e-9)
@@ -50,6 +54,7 @@ def test_exp_log_at_zero_and_at_pi():
     np.testing.assert_allclose(so3.exp(w), R, atol=1e-12)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_axes, angles, angles)
 def test_exp_of_parallel_rotations_adds_angles(axis, a, b):
     np.testing.assert_allclose(

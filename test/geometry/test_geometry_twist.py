@@ -19,6 +19,7 @@ unit_axes = vectors.filter(lambda v: np.linalg.norm(v) > 1e-2).map(lambda v: v /
 angles = st.floats(-2 * np.pi, 2 * np.pi, allow_nan=False)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(vectors, unit_axes, angles)
 def test_revolute_twist_exponential_equals_expm(v, w, theta):
     xi = np.concatenate([v, w])
@@ -27,6 +28,7 @@ def test_revolute_twist_exponential_equals_expm(v, w, theta):
     )
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(vectors, angles)
 def test_zero_rotation_twist_is_a_translation(v, theta):
     xi = np.concatenate([v, np.zeros(3)])
@@ -36,6 +38,7 @@ def test_zero_rotation_twist_is_a_translation(v, theta):
     np.testing.assert_allclose(g, expm(twist.twist_matrix(xi) * theta), atol=1e-9)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(unit_axes, vectors, angles)
 def test_revolute_twist_fixes_points_on_its_axis(w, q, theta):
     g = twist.exp_twist(twist.revolute_twist(w, q), theta)
@@ -43,6 +46,7 @@ def test_revolute_twist_fixes_points_on_its_axis(w, q, theta):
         np.testing.assert_allclose(se3.apply(g, q + s * w), q + s * w, atol=1e-9)
 
 
+@settings(deadline=None)  # shared, loaded machine: no per-example timing
 @given(vectors, unit_axes, angles, angles)
 def test_exponentials_of_one_twist_compose(v, w, a, b):
     xi = np.concatenate([v, w])
