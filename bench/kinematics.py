@@ -1,9 +1,9 @@
 """Kinematics speed: offline throughput and the live node's per-sample-set cost.
 
 Offline (goal ≥ 1,000,000 samples/s): calibration + joint angles + joint positions for
-1,000,000 samples of three sensors, in both modes, beside two baselines measured in the same run
-on the same arrays: the generic (..., 4) quaternion functions doing the same work, and a pass of
-plain numpy quaternion multiplications (the two relative rotations only).
+1,000,000 samples of three sensors, in both modes, beside baselines measured in the same run on
+the same arrays: the generic (..., 4) quaternion functions doing the same work, a pass of plain
+numpy quaternion multiplications (the two relative rotations only), and the per-sample loop.
 
 Node (goal p99 ≤ 100 µs): ``ArmKinematicsNode.ingest`` for the three Imu messages of a sample set
 (check, synchronise, calibrate, angles, positions; no DDS), beside ``ArmKinematicsNode.publish``
@@ -31,6 +31,7 @@ from arm_tracking.kinematics import (
     joint_angles_and_positions,
     segment_orientations_from_angles,
 )
+from arm_tracking.kinematics.tracker import ArmTracker
 
 MODEL = ArmModel()
 
@@ -101,6 +102,13 @@ def offline(n: int) -> None:
                 3,
             ),
         )
+    )
+    loop_n = min(n, 20_000)
+    tracker = ArmTracker(MODEL, cal)
+    loop_rows = [{s: sensors[s][k].tolist() for s in SEGMENTS} for k in range(loop_n)]
+    loop_s = best_of(lambda: [tracker.process(row) for row in loop_rows], 1)
+    rows.append(
+        (f'baseline: per-sample loop (ArmTracker), {loop_n:,} scaled', loop_s * n / loop_n)
     )
     reference = rows[0][1]
     for name, seconds in rows:
