@@ -41,7 +41,8 @@
     forearm_length_m: 0.25          # elbow to wrist centre
     hand_length_m: 0.08             # wrist centre to hand tip
     side: right                     # right | left (mirrors the model)
-    mode: direct                    # direct | constrained (3/2/2 DoF projection, PoE)
+    mode: direct                    # direct | constrained (3/2/2 DoF projection, PoE);
+                                    # direct has the lower wrist error in bench/accuracy.py
     use_torso: false                # true: also /torso/imu/data, torso rotation removed
     # Sensor frame in the segment frame, x, y, z, w (identity: sensor axes = segment axes).
     mounting_upper_arm_xyzw: [0.0, 0.0, 0.0, 1.0]

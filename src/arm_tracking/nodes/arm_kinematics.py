@@ -53,7 +53,8 @@ PARAMETERS: tuple[Param, ...] = (
     Param(
         'mode',
         'direct',
-        'direct: chain segment orientations; constrained: project onto 3/2/2 joint DoF (PoE)',
+        'direct: chain segment orientations (default: lower wrist error in bench/accuracy.py);'
+        ' constrained: project onto the 3/2/2 joint DoF, then PoE',
         choices=('direct', 'constrained'),
     ),
     Param('use_torso', False, 'subscribe /torso/imu/data and remove the torso rotation'),
