@@ -107,10 +107,6 @@ def _stamp(stamp_ns: int) -> Time:
     return Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
 
 
-def _stamp_ns(msg_stamp: Any) -> int:
-    return int(msg_stamp.sec) * 1_000_000_000 + int(msg_stamp.nanosec)
-
-
 class ArmKinematicsNode(Node):
     """Wiring only: messages ⇄ :class:`ArmTracker`, :class:`SampleSynchronizer`, calibration."""
 
@@ -200,8 +196,13 @@ class ArmKinematicsNode(Node):
                 throttle_duration_sec=5.0,
             )
             return None
-        w = msg.angular_velocity
-        sample = Sample(_stamp_ns(msg.header.stamp), orientation, (w.x, w.y, w.z))
+        stamp = msg.header.stamp
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        if self._recorder is None:  # rates only matter for the N-pose check; skip the copies
+            sample = Sample(stamp_ns, orientation)
+        else:
+            w = msg.angular_velocity
+            sample = Sample(stamp_ns, orientation, (w.x, w.y, w.z))
         sample_set = self._sync.add(segment, sample)
         if sample_set is None:
             return None
