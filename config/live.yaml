@@ -1,6 +1,12 @@
 # Parameters for `ros2 launch arm_tracking live.launch.py`. Each node declares every parameter
 # here with a description and valid range (`ros2 param describe <node> <name>`).
 # Units are in the parameter names or their descriptions.
+#
+# One block per node, matched by node name in any namespace (`/**/<node>`); the three IMU
+# drivers share the imu_driver block. The launch arguments override only what differs per
+# setup: upper_arm_port / forearm_port / hand_port (imu_driver `port`), natnet_server
+# (natnet_bridge `server_address`) and use_rviz. Pass another file with `config:=my.yaml`.
+# test/test_launch_static.py checks every key here against the node's declared parameters.
 
 # --- imu_driver (one per segment, namespaces upper_arm, forearm, hand) ---
 /**/imu_driver:
