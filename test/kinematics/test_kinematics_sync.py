@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from arm_tracking.kinematics import SEGMENTS, CalibrationError
 from arm_tracking.kinematics.npose import NposeRecorder
@@ -117,3 +119,26 @@ def test_npose_recorder_refuses_too_few_sets_and_motion():
         rec.add(out)
     with pytest.raises(CalibrationError, match="'hand' moved"):
         rec.calibrate()
+
+
+@settings(deadline=None, max_examples=60)
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(SEGMENTS), st.integers(0, 200 * MS)), min_size=1, max_size=120
+    ),
+    st.integers(0, 10 * MS),
+)
+def test_sync_invariants_on_random_streams(events, tolerance_ns):
+    sync = SampleSynchronizer(SEGMENTS, tolerance_ns, buffer_size=8)
+    sets = feed(sync, events)
+    used = [(name, s.stamp_ns) for out in sets for name, s in out.samples.items()]
+    assert len(used) == len(set(used))  # every sample used at most once
+    for out in sets:
+        assert set(out.samples) == set(SEGMENTS)
+        assert out.spread_ns <= tolerance_ns
+        assert out.stamp_ns == max(s.stamp_ns for s in out.samples.values())
+    c = sync.counters
+    accepted = len(events) - sum(c.out_of_order.values())
+    buffered = sum(len(b) for b in sync._buffers.values())
+    # Every accepted sample is either used, skipped or still waiting in a buffer.
+    assert accepted == len(used) + c.skipped_total + buffered
