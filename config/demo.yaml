@@ -5,6 +5,7 @@
 /**/simulated_devices:
   ros__parameters:
     duration_s: 600.0        # the simulated arm moves this long, then holds still
+    motion_delay_s: 5.0      # N-pose hold while the drivers connect and arm_kinematics calibrates
     seed: 0
     speed: mixed
     imu_rate_hz: 100.0
@@ -18,10 +19,16 @@
     natnet_data_port: 1511
     natnet_version: '3.0'
 
+/**/imu_driver:
+  ros__parameters:
+    rate_hz: 100                 # = simulated_devices.imu_rate_hz
+    baud: 921600                 # the simulated MTi's baud rate
+    with_magnetic_field: false
+
 /**/arm_kinematics:
   ros__parameters:
-    calibrate_on_start: true     # the simulated session starts with a 3-s still N-pose
-    sync_tolerance_s: 0.006      # 100 Hz devices with independent phases: half a period + 1 ms
+    calibrate_on_start: true     # the arm holds the N-pose for motion_delay_s + 3 s
+    sync_tolerance_s: 0.008      # three free-running 100-Hz devices: up to 2/3 period apart
 
 /**/natnet_bridge:
   ros__parameters:
@@ -30,3 +37,8 @@
     command_port: 1510
     data_port: 1511
     up_axis: y
+
+/**/evaluator:
+  ros__parameters:
+    temporal_method: xcorr       # also reports the pipeline's IMU vs OptiTrack latency
+    output_dir: demo_results

@@ -21,6 +21,8 @@ from arm_tracking.nodes._runtime import run_node
 PARAMETERS: tuple[Param, ...] = (
     Param('duration_s', 600.0, 'length of the simulated motion; the arm then holds still', 's',
           5.0, 86400.0),
+    Param('motion_delay_s', 5.0, 'N-pose hold before the motion starts (drivers connect, '
+          'arm_kinematics calibrate_on_start records)', 's', 0.0, 600.0),
     Param('seed', 0, 'random seed of the session (motion, sensor errors, OptiTrack)', '', 0,
           2**31 - 1),
     Param('speed', 'mixed', 'motion speed', choices=('slow', 'fast', 'mixed')),
@@ -67,7 +69,7 @@ class SimulatedDevicesNode(Node):
             natnet_version=p['natnet_version'],
         )
         self.rig = SimulatedRig(session, natnet, link_dir=Path(p['link_dir']))
-        self.rig.start()
+        self.rig.start(motion_delay_s=p['motion_delay_s'])
         self.get_logger().info(
             f'simulated IMUs at {self.rig.imu_ports}; Motive on {natnet.server_address} '
             f'command {self.rig.motive.command_port} data {self.rig.motive.data_port} '

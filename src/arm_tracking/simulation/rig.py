@@ -70,8 +70,11 @@ class SimulatedRig:
             return {s: str(self.link_dir / s) for s in self.imus}
         return {s: d.port for s, d in self.imus.items()}
 
-    def start(self) -> None:
+    def start(self, motion_delay_s: float = 0.0) -> None:
+        """Devices on; the arm holds the N-pose for ``motion_delay_s`` before the session's
+        own timeline (which begins with its N-pose) starts."""
         self.clock.start()
+        self.clock.start_monotonic_s += motion_delay_s
         for device in self.imus.values():
             device.start()
         self.motive.start()
