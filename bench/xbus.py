@@ -3,9 +3,10 @@
 1. Decode throughput of a recorded 400 Hz MTi stream (the driver's output configuration:
    packet counter, sample time fine, quaternion, acceleration, rate of turn, status word,
    magnetic field every 4th packet), fed in 4 KiB chunks to ``XbusReader`` (framing, checksum,
-   full MTData2 decode) — goal >= 100,000 frames/s. Baseline: a plain byte scan for frame
-   boundaries over the same bytes (find ``FA FF``, read the length, jump; no checksum, no
-   decode). Also shown: the full path to ``ImuSample`` (``XbusImu``).
+   full MTData2 decode) — goal >= 100,000 frames per CPU-second (process time, so other
+   processes on a shared machine do not count; best of ``--repeats``). Baseline: a plain
+   byte scan for frame boundaries over the same bytes (find ``FA FF``, read the length, jump;
+   no checksum, no decode). Also shown: the full path to ``ImuSample`` (``XbusImu``).
 2. CPU share of one ``imu_driver`` node (rclpy, real DDS) reading a simulated MTi at 400 Hz
    over a pty and publishing imu/data to one subscriber (as in the live system; imu/data_raw
    and imu/mag have none, so the driver skips them). Simulator and subscriber run in a child
@@ -66,13 +67,12 @@ def byte_scan(data: bytes) -> int:
         n += 1
 
 
-def throughput(fn, chunks: list[bytes], repeats: int) -> float:
-    best = 0.0
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        n = fn(chunks)
-        best = max(best, n / (time.perf_counter() - t0))
-    return best
+def throughput(fn, chunks: list[bytes]) -> float:
+    """Frames per CPU-second of this process (``time.process_time``): on a shared machine
+    wall time also counts other processes' turns, CPU time counts only ours."""
+    t0 = time.process_time()
+    n = fn(chunks)
+    return n / (time.process_time() - t0)
 
 
 def decode_reader(chunks: list[bytes]) -> int:
@@ -94,11 +94,14 @@ def bench_decode(repeats: int) -> None:
     chunks = [data[i : i + CHUNK] for i in range(0, len(data), CHUNK)]
     frames = byte_scan(data)
     assert decode_reader(chunks) == frames == 20_000, 'reader and scan disagree'
-    reader_rate = throughput(decode_reader, chunks, repeats)
-    sample_rate = throughput(decode_samples, chunks, repeats)
-    scan_rate = throughput(scan, chunks, repeats)
+    best = {'reader': 0.0, 'samples': 0.0, 'scan': 0.0}
+    for _ in range(repeats):  # interleaved, so load changes hit all three alike
+        for name, fn in (('reader', decode_reader), ('samples', decode_samples), ('scan', scan)):
+            best[name] = max(best[name], throughput(fn, chunks))
+    reader_rate, sample_rate, scan_rate = best['reader'], best['samples'], best['scan']
     print(
-        f'decode a recorded 400 Hz MTi stream ({frames} frames, {len(data) / frames:.1f} B each)'
+        f'decode a recorded 400 Hz MTi stream ({frames} frames, {len(data) / frames:.1f} B '
+        f'each); best of {repeats}, frames per CPU-second'
     )
     print(f'  XbusReader (frame+check+decode): {reader_rate:10,.0f} frames/s  (goal >= 100,000)')
     print(f'  XbusImu (-> ImuSample):          {sample_rate:10,.0f} frames/s')
@@ -219,7 +222,7 @@ def bench_cpu(seconds: float) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=60.0, help='CPU measurement window')
-    parser.add_argument('--repeats', type=int, default=5, help='decode repetitions (best kept)')
+    parser.add_argument('--repeats', type=int, default=9, help='decode repetitions (best kept)')
     parser.add_argument('--skip-cpu', action='store_true', help='only the decode benchmark')
     args = parser.parse_args()
     bench_decode(args.repeats)

@@ -161,6 +161,7 @@ class Layout:
     unknown_xdis: tuple[int, ...]
     truncated_bytes: int
     build: FastDecode  # (buffer, payload offset) -> {key: value}
+    length: int  # payload bytes
 
 
 def _item_plan(item: Item) -> tuple[str, str | None, str, Converter | None, int]:
@@ -255,6 +256,7 @@ def compile_layout(payload: bytes | memoryview) -> Layout:
         tuple(unknown),
         truncated,
         _generate_builder(data_struct, fields),
+        len(payload),
     )
 
 

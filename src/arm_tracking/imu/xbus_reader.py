@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-from arm_tracking.imu.mtdata2_decode import Mtdata2Decoder
+from arm_tracking.imu.mtdata2_decode import Layout, Mtdata2Decoder
 from arm_tracking.imu.xbus_ids import EXTENDED_LENGTH, MAX_EXTENDED_PAYLOAD, Mid
 
 _SYNC = b'\xfa\xff'
@@ -63,6 +63,7 @@ class XbusReader:
         self.keep_payload = keep_payload
         self._buf = bytearray()
         self._last_counter: int | None = None
+        self._last_layout: Layout | None = None
 
     @property
     def pending_bytes(self) -> int:
@@ -77,22 +78,28 @@ class XbusReader:
         self._last_counter = None
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[XbusMessage]:
+        """All complete valid messages in the bytes so far; keeps an unfinished frame."""
         buf = self._buf
         buf += data
         n = len(buf)
         pos = 0
         out: list[XbusMessage] = []
-        c = self.counters
+        append = out.append
         find = buf.find
         decoder = self.decoder
+        keep_payload = self.keep_payload
+        last_counter = self._last_counter
+        # hot-loop counters live in locals and are written back once per chunk
+        skipped = checksum_errors = malformed = messages = mtdata2 = gaps = gap_events = 0
+        fast = self._last_layout  # the shape of the previous packet, checked before the cache
         while True:
             start = find(_SYNC, pos)
             if start < 0:
                 keep = n - 1 if n and buf[n - 1] == 0xFA else n  # a preamble may end the chunk
-                c.skipped_bytes += keep - pos
+                skipped += keep - pos
                 pos = keep
                 break
-            c.skipped_bytes += start - pos
+            skipped += start - pos
             if start + 4 > n:
                 pos = start
                 break
@@ -105,8 +112,8 @@ class XbusReader:
                 length = (buf[start + 4] << 8) | buf[start + 5]
                 header = 6
                 if length > MAX_EXTENDED_PAYLOAD:
-                    c.checksum_errors += 1
-                    c.skipped_bytes += 1
+                    checksum_errors += 1
+                    skipped += 1
                     pos = start + 1
                     continue
             end = start + header + length + 1
@@ -114,39 +121,61 @@ class XbusReader:
                 pos = start
                 break
             if sum(buf[start + 1 : end]) & 0xFF:
-                c.checksum_errors += 1
-                c.skipped_bytes += 1
+                checksum_errors += 1
+                skipped += 1
                 pos = start + 1
                 continue
             mid = buf[start + 2]
+            offset = start + header
             if mid == _MTDATA2:
-                offset = start + header
-                layout = decoder.layout_at(buf, offset, length)
-                if layout.truncated_bytes:
-                    c.malformed_frames += 1
-                    c.skipped_bytes += 1
-                    pos = start + 1
-                    continue
-                values = decoder.decode_with(layout, buf, offset)
+                if (
+                    fast is not None
+                    and fast.length == length
+                    and fast.header_struct.unpack_from(buf, offset) == fast.headers
+                ):
+                    layout = fast
+                else:
+                    layout = decoder.layout_at(buf, offset, length)
+                    if layout.truncated_bytes:
+                        malformed += 1
+                        skipped += 1
+                        pos = start + 1
+                        continue
+                    fast = layout
+                if layout.unknown_xdis:
+                    values = decoder.decode_with(layout, buf, offset)
+                else:
+                    values = layout.build(buf, offset)
                 counter = values.get('packet_counter')
                 if counter is not None:
-                    last = self._last_counter
-                    if last is not None:
-                        gap = (counter - last - 1) & 0xFFFF
+                    if last_counter is not None:
+                        gap = (counter - last_counter - 1) & 0xFFFF
                         if 0 < gap < 0x8000:
-                            c.packet_counter_gaps += gap
-                            c.gap_events += 1
-                    self._last_counter = counter
-                c.mtdata2 += 1
-                payload = bytes(buf[offset : end - 1]) if self.keep_payload else b''
-                out.append(XbusMessage(mid, payload, values))
+                            gaps += gap
+                            gap_events += 1
+                    last_counter = counter
+                mtdata2 += 1
+                append(
+                    XbusMessage(mid, bytes(buf[offset : end - 1]) if keep_payload else b'', values)
+                )
             else:
-                payload = bytes(buf[start + header : end - 1])
+                payload = bytes(buf[offset : end - 1])
                 if mid == _ERROR and payload:
                     code = payload[0]
-                    c.errors_by_code[code] = c.errors_by_code.get(code, 0) + 1
-                out.append(XbusMessage(mid, payload, None))
-            c.messages += 1
+                    errors = self.counters.errors_by_code
+                    errors[code] = errors.get(code, 0) + 1
+                append(XbusMessage(mid, payload, None))
+            messages += 1
             pos = end
         del buf[:pos]
+        self._last_counter = last_counter
+        self._last_layout = fast
+        c = self.counters
+        c.skipped_bytes += skipped
+        c.checksum_errors += checksum_errors
+        c.malformed_frames += malformed
+        c.messages += messages
+        c.mtdata2 += mtdata2
+        c.packet_counter_gaps += gaps
+        c.gap_events += gap_events
         return out
