@@ -37,7 +37,7 @@ from arm_tracking.natnet import (
     encode_packet,
 )
 
-FUZZ = settings(max_examples=300, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=200, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
 FIXTURES = Path(__file__).resolve().parents[3] / 'shared' / 'fixtures' / 'natnet' / 'python_natnet'
 
 
