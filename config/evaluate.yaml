@@ -40,8 +40,9 @@ temporal:
   method: xcorr          # none | paper (eq. 15 frame matching, baseline) | xcorr
   max_offset_s: 1.0      # largest clock offset searched
   smoothing_s: 0.02      # half window of the centred-difference joint speed (xcorr)
-  estimate_skew: false   # xcorr: also fit a clock rate difference from windowed offsets
-  skew_window_s: 30.0    # xcorr: window length for the skew fit
+  estimate_skew: true    # xcorr: also fit a clock rate difference from windowed offsets
+                         # (skipped, with a note, on recordings shorter than 10 s)
+  skew_window_s: 30.0    # xcorr: shortest window of the skew fit (at most 10 windows)
   paper_weights: {shoulder: 0.6, elbow: 0.3, wrist: 0.1}   # eq. (15) weights
 
 spatial:

@@ -202,3 +202,11 @@ def test_three_point_at_a_chosen_frame_and_collinear_frame_error():
         evaluate_tracks(
             straight, s.reference, replace(c, spatial=replace(c.spatial, three_point_time_s=2.0))
         )
+
+
+def test_skew_is_skipped_with_a_note_on_short_recordings():
+    s = make_session(duration_s=8.0, offset_s=0.004)
+    r = evaluate_tracks(s.estimate, s.reference, _config('umeyama', 'xcorr'))
+    assert r.time_alignment.skew == 0.0
+    assert any('clock skew not estimated' in n for n in r.notes)
+    assert abs(r.time_alignment.offset_s - 0.004) < 0.5e-3

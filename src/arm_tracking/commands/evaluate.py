@@ -66,7 +66,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar='S',
         help='largest clock offset searched, s (overrides the config)',
     )
-    parser.add_argument('--skew', action='store_true', help='estimate clock skew too (xcorr)')
+    parser.add_argument(
+        '--skew',
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help='estimate the clock skew with xcorr (default: the config, on)',
+    )
     parser.add_argument(
         '--three-point-time',
         type=float,
@@ -126,8 +131,8 @@ def _config(args: argparse.Namespace) -> Any:
     temporal = config.temporal
     if args.max_offset is not None:
         temporal = replace(temporal, max_offset_s=args.max_offset)
-    if args.skew:
-        temporal = replace(temporal, estimate_skew=True)
+    if args.skew is not None:
+        temporal = replace(temporal, estimate_skew=args.skew)
     spatial = config.spatial
     if args.three_point_time is not None:
         spatial = replace(spatial, three_point_time_s=args.three_point_time)
@@ -168,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out or bag.with_name(bag.name.rstrip('/') + '_evaluation')
     progress = None if args.quiet else ProgressBar(sys.stderr, f'reading {bag.name}')
     try:
-        result = evaluate_bag(bag, config, out, args.spatial, args.temporal, progress=progress)
+        result = evaluate_bag(
+            bag, config, out, args.spatial, args.temporal, progress=progress, parallel=True
+        )
     except EvaluationError as exc:
         print(f'{prog}: {exc}', file=sys.stderr)
         return 1

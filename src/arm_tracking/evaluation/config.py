@@ -54,7 +54,7 @@ class TemporalConfig:
     method: str = 'xcorr'
     max_offset_s: float = 1.0
     smoothing_s: float = 0.02
-    estimate_skew: bool = False
+    estimate_skew: bool = True
     skew_window_s: float = 30.0
     paper_weights: dict[str, float] = field(default_factory=lambda: dict(PAPER_WEIGHTS))
 

@@ -21,7 +21,7 @@ from arm_tracking.evaluation.pipeline import EvaluationResult
 from arm_tracking.evaluation.textformat import Choice, Field, Fixed, format_rows
 
 FloatArray = NDArray[np.float64]
-PLOT_MAX_POINTS = 4000  # per line: a figure shows no more, and Agg time grows with points
+PLOT_MAX_POINTS = 3000  # per line: a 720-pixel-wide figure shows no more; Agg time grows
 
 
 def write_results(
@@ -144,7 +144,7 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     fig = plt.figure(figsize=(8, 7))
     ax = fig.add_subplot(projection='3d')
     for k, (joint, r) in enumerate(result.joints.items()):
-        s = _decimate(r.t_s.shape[0] * 2)
+        s = _decimate(r.t_s.shape[0] * 3)
         ax.plot(*r.reference_m[s].T, lw=0.8, color=f'C{k}', label=f'{joint} OptiTrack')
         ax.plot(
             *r.estimate_m[s].T,

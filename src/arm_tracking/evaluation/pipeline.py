@@ -135,6 +135,8 @@ def evaluate_tracks(
                 around_s=alignment.offset_s,
             )
 
+    if alignment.note:
+        notes.append(alignment.note)
     matched = _match(est, ref, alignment, config)
     similarity, fit_note = _fit(matched, config)
     if fit_note:

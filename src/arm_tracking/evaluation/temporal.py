@@ -39,6 +39,7 @@ FloatArray = NDArray[np.float64]
 
 TEMPORAL_METHODS = ('none', 'paper', 'xcorr')
 MIN_SKEW_WINDOW_S = 5.0
+MAX_SKEW_WINDOWS = 10
 REFINE_MAX_POINTS = 15_000  # per joint, for the continuous offset refinement
 PAPER_WEIGHTS = {'shoulder': 0.6, 'elbow': 0.3, 'wrist': 0.1}
 
@@ -51,6 +52,7 @@ class TimeAlignment:
     reference_t_s: float = 0.0
     joints_used: tuple[str, ...] = ()
     peak_correlation: float = float('nan')  # xcorr: normalised correlation at the offset
+    note: str = ''  # what the method could not do (e.g. skew on a short recording)
 
     def to_optitrack(self, t_imu_s: FloatArray) -> FloatArray:
         return t_imu_s + self.offset_s + self.skew * (t_imu_s - self.reference_t_s)
@@ -138,8 +140,12 @@ def xcorr(
     """Offset (and optionally skew) from the cross-correlation of joint speeds."""
     joints = [j for j in imu if j in optitrack]
     h, gap = options.smoothing_s, options.gap_limit_s
+    # Grid of the coarse correlation: the faster stream's period, but no finer than half the
+    # speed filter's half window (the filtered speed has no detail below that); the continuous
+    # refinement then searches +-2 grid steps around the peak.
     step = max(
         1e-3,
+        0.5 * h,
         min(min(imu[j].median_period_s(), optitrack[j].median_period_s()) for j in joints),
     )
     used: list[str] = []
@@ -221,31 +227,39 @@ def xcorr(
 
         return cost
 
-    def refine(center: float, window: tuple[float, float] | None) -> float:
-        return golden_section_minimum(
-            cost_factory(window), center - 2 * step, center + 2 * step, tolerance=1e-5
-        )
+    def refine(center: float, window: tuple[float, float] | None, half_steps: int = 2) -> float:
+        # A scan of +-half_steps grid steps first (the cost need not be unimodal that wide),
+        # then a golden-section search within one scan spacing of the best point.
+        cost = cost_factory(window)
+        spacing = step / 2.0
+        scan = center + spacing * np.arange(-2 * half_steps, 2 * half_steps + 1)
+        best = float(scan[int(np.argmin([cost(float(x)) for x in scan]))])
+        return golden_section_minimum(cost, best - spacing, best + spacing, tolerance=1e-5)
 
     offset = refine(coarse, None)
     skew = 0.0
-    if options.estimate_skew:
-        o_start = min(optitrack[j].start_s for j in used)
-        o_end = max(optitrack[j].end_s for j in used)
-        span = o_end - o_start
-        n_windows = max(2, int(span // options.skew_window_s))
-        if span < 2 * MIN_SKEW_WINDOW_S:
-            raise DegenerateSignalError(
-                f'xcorr skew: the overlap ({span:.1f} s) is too short for two windows of '
-                f'{MIN_SKEW_WINDOW_S:g} s; estimate_skew needs a longer recording'
-            )
+    note = ''
+    o_start = min(optitrack[j].start_s for j in used)
+    span = max(optitrack[j].end_s for j in used) - o_start
+    if options.estimate_skew and span < 2 * MIN_SKEW_WINDOW_S:
+        note = (
+            f'clock skew not estimated: the overlap ({span:.1f} s) is shorter than two windows '
+            f'of {MIN_SKEW_WINDOW_S:g} s'
+        )
+    elif options.estimate_skew:
+        # Offsets of consecutive windows (each at least skew_window_s, at most MAX_SKEW_WINDOWS
+        # of them). The drift moves the offset: the first window is searched wide around the
+        # global offset, each next one around its predecessor's.
+        n_windows = int(np.clip(span // options.skew_window_s, 2, MAX_SKEW_WINDOWS))
         edges = o_start + span * np.arange(n_windows + 1) / n_windows
         centres, offsets = [], []
-        for a, b in itertools.pairwise(edges):
+        for k, (a, b) in enumerate(itertools.pairwise(edges)):
             centres.append(0.5 * (a + b) - offset)
-            offsets.append(refine(offset, (a, b)))
+            around = offsets[-1] if offsets else offset
+            offsets.append(refine(around, (a, b), half_steps=2 if k else 6))
         slope, intercept = np.polyfit(np.asarray(centres) - ref, np.asarray(offsets), 1)
         offset, skew = float(intercept), float(slope)
-    return TimeAlignment('xcorr', offset, skew, ref, tuple(used), peak)
+    return TimeAlignment('xcorr', offset, skew, ref, tuple(used), peak, note)
 
 
 def paper_frame_matching(
