@@ -139,10 +139,14 @@ class SimulatedSerialDevice:
             self._out += data
 
     def restart_clock(self) -> None:
-        """Device time and sample numbering restart at 0 from now (power-up)."""
+        """Device time and sample numbering restart at 0 from now (power-up, reset). A source
+        with a ``reanchor()`` method is told, so it can map the new device time again."""
         self._sequence = 0
         self._boot_host_s = time.monotonic()
         self._next_due_s = self._boot_host_s
+        reanchor = getattr(self.source, 'reanchor', None)
+        if callable(reanchor):
+            reanchor()
 
     @property
     def sample_period_host_s(self) -> float:

@@ -8,7 +8,8 @@ Behaviour modelled (MT Low-Level Communication Protocol):
 - config mode answers ReqDID, ReqProductCode, ReqFWRev, Set/ReqOutputConfiguration (rates are
   checked against the device's per-type maxima), SetBaudrate (effective after Reset, stored),
   SetOptionFlags, GoToMeasurement; unknown messages get Error 0x04.
-- measurement mode streams MTData2 built from ``source(t_s)`` (t_s = device time since power-up)
+- measurement mode streams MTData2 built from ``source(t_s)`` (t_s = device time since power-up;
+  orientation outputs, free acceleration, delta-q and delta-v are derived from the reading)
   with packet counter and sample time fine (10 kHz ticks, daily wrap); only GoToConfig and Reset
   are accepted. If the output does not fit the baud rate, packets are dropped by a byte budget
   and Error 0x29 (data overflow) is sent once a second, like an MTi behind a slow UART.
@@ -23,6 +24,9 @@ import struct
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
 
 from arm_tracking.imu.mtdata2_encode import encode_mtdata2
 from arm_tracking.imu.mtdata2_types import FIXED_TYPES, REAL_TYPES
@@ -58,6 +62,7 @@ from arm_tracking.simulation.serial_device import ImuSource, SimulatedSerialDevi
 
 __all__ = ['ImuReading', 'SimulatedXsens']
 
+STANDARD_GRAVITY = 9.80665
 _CONFIG = 'config'
 _MEASUREMENT = 'measurement'
 _WAITING_WAKEUP_ACK = 'wakeup'
@@ -278,9 +283,23 @@ class SimulatedXsens(SimulatedSerialDevice):
             if reading.magnetic_field_tesla is None:
                 return None
             return [float(v) / self.magnetic_field_au_tesla for v in reading.magnetic_field_tesla]
+        if t in (Xdi.EULER_ANGLES, Xdi.ROTATION_MATRIX, Xdi.FREE_ACCELERATION):
+            rotation = Rotation.from_quat(reading.orientation_xyzw)  # sensor -> ENU
+            if t == Xdi.EULER_ANGLES:
+                yaw, pitch, roll = rotation.as_euler('ZYX', degrees=True)
+                return [float(roll), float(pitch), float(yaw)]
+            if t == Xdi.ROTATION_MATRIX:
+                return rotation.as_matrix().tolist()
+            world = rotation.apply(reading.acceleration_m_s2)
+            return [float(world[0]), float(world[1]), float(world[2]) - STANDARD_GRAVITY]
+        dt = 1.0 / self.rate_hz
+        if t == Xdi.DELTA_Q:  # rotation during one sample period (strapdown integration)
+            return Rotation.from_rotvec(np.asarray(reading.rate_of_turn_rad_s) * dt).as_quat()
+        if t == Xdi.DELTA_V:
+            return [float(v) * dt for v in reading.acceleration_m_s2]
         if t == Xdi.TEMPERATURE:
             return 25.0
-        return None  # other items are not simulated
+        return None  # other items (GNSS, pressure, raw counts) are not simulated
 
     def encode_sample(self, sequence: int, device_time_s: float) -> tuple[bytes, int] | None:
         counter = self._packet_counter & 0xFFFF
