@@ -119,3 +119,41 @@ def test_extended_length_frames_are_read():
     messages = reader.feed(frame[:5]) + reader.feed(frame[5:])
     assert counters_of(messages) == [7]
     assert len(messages[0].data['gnss_sat_info']['satellites']) == 60
+
+
+@settings(max_examples=60)
+@given(
+    pieces=st.lists(
+        st.tuples(st.binary(max_size=40).filter(lambda b: 0xFA not in b), st.booleans()),
+        min_size=1,
+        max_size=25,
+    ),
+    chunk=st.integers(1, 200),
+)
+def test_garbage_of_any_length_between_frames_costs_no_frame(pieces, chunk):
+    # garbage without a preamble cannot fake a frame; anything else a checksum must catch
+    stream = b''
+    expected = []
+    for i, (garbage, mtdata) in enumerate(pieces):
+        stream += garbage + (data_frame(i) if mtdata else encode_frame(Mid.WAKE_UP))
+        expected.append(i if mtdata else 'wakeup')
+    reader = XbusReader()
+    got = []
+    for start in range(0, len(stream), chunk):
+        for m in reader.feed(stream[start : start + chunk]):
+            got.append(m.data['packet_counter'] if m.data else 'wakeup')
+    assert got == expected
+    assert reader.counters.skipped_bytes == sum(len(g) for g, _ in pieces)
+
+
+def test_two_shapes_of_equal_length_alternate_without_mixing():
+    a = encode_mtdata2([(Xdi.PACKET_COUNTER, 1), (Xdi.STATUS_BYTE, 5)])
+    b = encode_mtdata2([(Xdi.STATUS_BYTE, 6), (Xdi.PACKET_COUNTER, 2)])
+    assert len(a) == len(b)
+    reader = XbusReader()
+    stream = b''.join(encode_frame(Mid.MT_DATA2, p) for p in (a, b, a, b))
+    values = [m.data for m in reader.feed(stream)]
+    assert (
+        values
+        == [{'packet_counter': 1, 'status_byte': 5}, {'status_byte': 6, 'packet_counter': 2}] * 2
+    )

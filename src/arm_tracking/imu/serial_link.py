@@ -168,7 +168,10 @@ class ImuSerialLink:
                 backoff = self.settings.reconnect_min_s
                 attempt = 0
                 self._stream()
-            except (OSError, serial.SerialException, XbusSessionError) as exc:
+            except Exception as exc:  # the thread must outlive any device or port failure
+                expected = isinstance(exc, (OSError, serial.SerialException, XbusSessionError))
+                if not expected:
+                    exc = RuntimeError(f'unexpected {type(exc).__name__}: {exc}')
                 was_streaming = self.state == STATE_STREAMING
                 self.state = STATE_DISCONNECTED
                 self.last_error = f'{self.settings.port}: {exc}'
