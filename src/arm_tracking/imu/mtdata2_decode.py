@@ -3,8 +3,9 @@
 An MTData2 payload is a sequence of items ``XDI(u16) SIZE(u8) DATA``. A device streams the same
 few shapes (the output configuration, plus items at lower rates), so the decoder walks a payload
 item by item only the first time a shape appears, compiles it into two ``struct.Struct``s (one
-that checks the item headers, one that unpacks every value in one call) and afterwards decodes a
-packet with two C-level unpacks and one small loop over output fields.
+that checks the item headers, one that unpacks every value in one call) plus a generated
+function that builds the output dict in one expression; afterwards a packet costs two C-level
+unpacks and that one call (bench/xbus.py).
 
 Numbers: Float32/Float64 as IEEE; FP12.20 = signed i32 / 2**20; FP16.32 = 6 bytes, a u32 fraction
 followed by the i16 integer part, value = int + frac / 2**32. Orientation conventions are fixed
