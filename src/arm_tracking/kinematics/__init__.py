@@ -1,5 +1,13 @@
 """Arm kinematics: the 7-DoF product-of-exponentials arm model, joint angles, joint positions and
-the N-pose calibration (pure numpy, no rclpy). Conventions: :mod:`.model`, :mod:`.angles`.
+the N-pose calibration (pure numpy, no rclpy).
+
+- :mod:`.model`: frames, joint axes and signs, twists at the N-pose, left/right mirroring.
+- :mod:`.angles`: the 3/2/2 decomposition and its gimbal rule; angles → segment orientations.
+- :mod:`.positions`: ``direct`` and ``constrained`` joint positions; the PoE reference.
+- :mod:`.calibration`: mounting rotations, N-pose (and two-pose) heading alignment, torso.
+- :mod:`.sync`, :mod:`.npose`, :mod:`.tracker`: the live node's per-sample pieces.
+
+Offline functions take (N, 4) x, y, z, w arrays and process them in cache-sized chunks.
 """
 
 from arm_tracking.kinematics.angles import joint_angles, segment_orientations_from_angles
