@@ -33,7 +33,7 @@ def calibrated(seed: int, torso: bool) -> tuple[Calibration, dict[str, np.ndarra
 @pytest.mark.parametrize('torso', [False, True])
 def test_tracker_matches_vectorised_kinematics(mode, side, torso):
     model = ArmModel(0.32, 0.27, 0.09, side)
-    cal, sensors = calibrated(hash((mode, side, torso)) % 1000, torso)
+    cal, sensors = calibrated(MODES.index(mode) * 4 + (side == 'left') * 2 + torso, torso)
     tracker = ArmTracker(model, cal, mode)
     segments = cal.segment_orientations(sensors)
     angles = joint_angles(model, segments)
