@@ -80,3 +80,24 @@ def test_same_seed_writes_the_same_session(bag: Path, tmp_path: Path) -> None:
 def test_refuses_to_overwrite(bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(['simulate', '--out', str(bag), *ARGS]) == 2
     assert 'exists already' in capsys.readouterr().err
+
+
+def test_torso_option_adds_the_torso_imu_and_moves_the_shoulder(tmp_path: Path) -> None:
+    from arm_tracking.simulation.session import read_ground_truth
+
+    out = tmp_path / 'torso'
+    assert main(['simulate', '--out', str(out), '--torso', '--duration', '12', *ARGS[2:]]) == 0
+    assert list_topics(out)['/torso/imu/data'] == 'sensor_msgs/msg/Imu'
+    summary, arrays = read_ground_truth(out)
+    assert summary['torso'] is True and 'torso' in summary['imus']
+    # arm_base moves with the trunk: the shoulder stays at its origin there, not in optitrack
+    np.testing.assert_allclose(arrays['arm_base/shoulder'], 0.0, atol=1e-12)
+    shoulder = arrays['optitrack/shoulder']
+    assert np.ptp(shoulder, axis=0).max() > 0.01
+
+
+def test_read_ground_truth_names_a_bag_without_it(tmp_path: Path) -> None:
+    from arm_tracking.simulation.session import read_ground_truth
+
+    with pytest.raises(FileNotFoundError, match=r'ground_truth\.json'):
+        read_ground_truth(tmp_path)
