@@ -372,7 +372,7 @@ class Demo:
         response = future.result()
         if not response.success:
             raise DemoError(f'N-pose calibration failed: {response.message}')
-        self.log(f'calibrated: {response.message}')
+        self.log(f'calibrated: {response.message.split(":")[0]} (details in the node log)')
 
     def _wait_motion(self, rig: Any, received: Callable[[], dict[str, int]]) -> float:
         """Waits out the motion, printing progress; returns the RSS (MB) at 25 % of it."""
@@ -488,9 +488,11 @@ def _summary(
 
     lines = [
         '',
-        f'arm-tracking demo: {args.duration:g} s of simulated arm motion, seed {args.seed}',
+        f'arm-tracking demo: {args.duration:g} s of simulated arm motion (seed {args.seed}); '
+        f'3 Xsens MTi at {args.imu_rate} Hz over Xbus/pty, OptiTrack at '
+        f'{args.optitrack_rate:g} Hz over NatNet/UDP',
+        '',
     ]
-    lines.append('')
     lines.append(
         f'{"joint":<10}{"n":>7}{"rmse x":>9}{"rmse y":>9}{"rmse z":>9}{"rmse":>9}'
         f'{"p95":>9}{"max":>9}   [mm, OptiTrack frame]'
