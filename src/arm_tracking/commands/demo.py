@@ -3,8 +3,9 @@
 Three simulated Xsens MTi (Xbus over pseudo-terminals) and a simulated Motive NatNet server
 (unicast on 127.0.0.1) play one seeded session (arm_tracking.simulation) in real time. The real
 nodes — ``imu_driver`` ×3 (namespaces upper_arm, forearm, hand), ``arm_kinematics``,
-``natnet_bridge`` and ``evaluator`` — run in one executor and talk over DDS exactly as they do
-on a robot. Sequence: devices up (arm holding the N-pose) → drivers streaming → motion starts →
+``natnet_bridge`` and ``evaluator`` — run in this process (rclpy's events executor, plus a
+small multi-threaded one for arm_kinematics) and talk over DDS exactly as they do on a robot.
+Sequence: devices up (arm holding the N-pose) → drivers streaming → motion starts →
 ``/arm_kinematics/calibrate`` over the first 2 s of the 3-s N-pose → ``--duration`` s of motion
 → the evaluator writes its results folder; a summary table goes to stdout, with dropped samples
 per stream and the process's memory growth (for long runs, e.g. ``--duration 1800``).
