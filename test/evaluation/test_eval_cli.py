@@ -47,8 +47,11 @@ def session():
 def test_evaluate_pose_bag_writes_the_results_folder(tmp_path, capsys, session, storage):
     bag = _pose_bag(tmp_path / 'bag', session, storage)
     out = tmp_path / 'out'
-    assert main(['evaluate', str(bag), '--out', str(out), '--quiet']) == 0
-    stdout = capsys.readouterr().out
+    plots = storage == 'sqlite3'  # draw the figures once: they cost seconds, not the format
+    assert main(['evaluate', str(bag), '--out', str(out)] + ([] if plots else ['--no-plots'])) == 0
+    captured = capsys.readouterr()
+    stdout = captured.out
+    assert 'aligning (xcorr in time, umeyama in space)' in captured.err  # stages on stderr
     assert 'wrist' in stdout and 'rmse' in stdout and str(out) in stdout
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['schema'] == 'arm_tracking.metrics/1'
@@ -81,7 +84,9 @@ def test_evaluate_pose_bag_writes_the_results_folder(tmp_path, capsys, session, 
         'error_wrist.png',
         'trajectories_3d.png',
     ):
-        assert (out / name).read_bytes()[:8] == PNG_SIGNATURE
+        assert (out / name).is_file() == plots
+        if plots:
+            assert (out / name).read_bytes()[:8] == PNG_SIGNATURE
     report = (out / 'report.md').read_text()
     assert '| wrist |' in report and 'xcorr' in report and 'umeyama' in report
     tum = (out / 'tum' / 'wrist_optitrack.tum').read_text().splitlines()

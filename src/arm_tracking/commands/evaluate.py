@@ -160,6 +160,10 @@ def summary_table(metrics: dict[str, Any]) -> str:
     return '\n'.join(lines)
 
 
+def _stage(text: str) -> None:
+    print(f'{text} ...', file=sys.stderr, flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
     from arm_tracking.evaluation import EvaluationError, evaluate_bag
 
@@ -174,7 +178,14 @@ def run(args: argparse.Namespace) -> int:
     progress = None if args.quiet else ProgressBar(sys.stderr, f'reading {bag.name}')
     try:
         result = evaluate_bag(
-            bag, config, out, args.spatial, args.temporal, progress=progress, parallel=True
+            bag,
+            config,
+            out,
+            args.spatial,
+            args.temporal,
+            progress=progress,
+            parallel=True,
+            stage=None if args.quiet else _stage,
         )
     except EvaluationError as exc:
         print(f'{prog}: {exc}', file=sys.stderr)

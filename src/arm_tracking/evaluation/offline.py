@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from arm_tracking.bagio.bag import Progress
@@ -20,17 +21,26 @@ def evaluate_bag(
     *,
     progress: Progress | None = None,
     parallel: bool = False,
+    stage: Callable[[str], None] | None = None,
 ) -> EvaluationResult:
     """Evaluate ``bag``; write the results folder when ``out_dir`` is given.
 
     ``spatial`` / ``temporal`` override the config's methods. Raises EvaluationError with a
     message naming the problem (missing topic with the bag's topics, too few samples, no time
-    overlap, degenerate geometry or signals). ``parallel``: see ``write_results``.
+    overlap, degenerate geometry or signals). ``parallel``: see ``write_results``. ``stage`` is
+    told what starts next (for a user watching a long bag).
     """
+
+    def say(text: str) -> None:
+        if stage is not None:
+            stage(text)
+
     config = config.with_methods(spatial, temporal)
     inputs = load_inputs(Path(bag), config, progress)
+    say(f'aligning ({config.temporal.method} in time, {config.spatial.method} in space)')
     result = evaluate_tracks(inputs.estimate, inputs.reference, config, source=str(bag))
     result.notes[:0] = inputs.notes
     if out_dir is not None:
+        say(f'writing {out_dir}')
         write_results(result, Path(out_dir), plots=config.plots, parallel=parallel)
     return result

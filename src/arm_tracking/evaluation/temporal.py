@@ -253,10 +253,10 @@ def xcorr(
         n_windows = int(np.clip(span // options.skew_window_s, 2, MAX_SKEW_WINDOWS))
         edges = o_start + span * np.arange(n_windows + 1) / n_windows
         centres, offsets = [], []
-        for k, (a, b) in enumerate(itertools.pairwise(edges)):
+        for index, (a, b) in enumerate(itertools.pairwise(edges)):
             centres.append(0.5 * (a + b) - offset)
             around = offsets[-1] if offsets else offset
-            offsets.append(refine(around, (a, b), half_steps=2 if k else 6))
+            offsets.append(refine(around, (a, b), half_steps=2 if index else 6))
         slope, intercept = np.polyfit(np.asarray(centres) - ref, np.asarray(offsets), 1)
         offset, skew = float(intercept), float(slope)
     return TimeAlignment('xcorr', offset, skew, ref, tuple(used), peak, note)
