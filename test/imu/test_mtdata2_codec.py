@@ -147,3 +147,51 @@ def test_utc_time_and_gnss_items():
     sats = decode_mtdata2(item(Xdi.GNSS_SAT_INFO, sat))['gnss_sat_info']
     assert sats['num_svs'] == 2
     assert sats['satellites'][1] == {'gnss_id': 6, 'sv_id': 12, 'cno': 33, 'flags': 1}
+
+
+def _value_for(xdi_type: int, rng: np.random.Generator):
+    from arm_tracking.imu.mtdata2_types import FIXED_TYPES, REAL_TYPES, UtcTime
+
+    if xdi_type in REAL_TYPES:
+        real = REAL_TYPES[xdi_type]
+        if real.post in ('quaternion', 'delta_q'):
+            return tuple(Rotation.random(random_state=int(rng.integers(1 << 30))).as_quat())
+        if real.post == 'matrix':
+            return Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix().tolist()
+        if real.post == 'euler':
+            return (float(rng.uniform(-170, 170)), float(rng.uniform(-80, 80)), 30.0)
+        values = tuple(float(v) for v in rng.uniform(-100, 100, real.count))
+        return values[0] if real.count == 1 else values
+    fixed = FIXED_TYPES[xdi_type]
+    if xdi_type == Xdi.UTC_TIME:
+        return UtcTime(123_400_000, 2024, 2, 29, 23, 59, 58, 7)
+    ranges = {'B': 255, 'H': 65535, 'I': 2**32 - 1, 'h': 32767, 'i': 2**31 - 1}
+    values = [int(rng.integers(0, ranges[c])) for c in fixed.struct_code]
+    if fixed.scalar:
+        return values[0]
+    return dict(zip(fixed.fields, values, strict=True)) if fixed.fields else tuple(values)
+
+
+@pytest.mark.parametrize('precision', list(Precision))
+def test_every_data_identifier_round_trips(precision):
+    from arm_tracking.imu.mtdata2_types import FIXED_TYPES, REAL_TYPES
+
+    rng = np.random.default_rng(int(precision))
+    resolution = {0: 1e-4, 1: 2.0**-19, 2: 2.0**-31, 3: 1e-9}[precision]
+    items = []
+    for xdi_type in sorted(REAL_TYPES) + sorted(FIXED_TYPES):
+        xdi = xdi_type | precision if xdi_type in REAL_TYPES else xdi_type
+        items.append((xdi, _value_for(xdi_type, rng)))
+    chunks = [items[i : i + 8] for i in range(0, len(items), 8)]  # keep payloads < 255 items
+    for chunk in chunks:
+        decoded = decode_mtdata2(encode_mtdata2(chunk))
+        for xdi, value in chunk:
+            key = (REAL_TYPES.get(xdi & 0xFFF0) or FIXED_TYPES[xdi & 0xFFF0]).key
+            got = decoded[key]
+            if isinstance(value, (dict, int)) or key == 'utc_time':
+                assert got == value
+            elif key in ('quaternion_xyzw', 'delta_q_xyzw'):
+                assert abs(np.dot(got, value)) == pytest.approx(1.0, abs=10 * resolution)
+            else:
+                scale = max(1.0, float(np.max(np.abs(value))))
+                assert np.allclose(got, value, rtol=1e-6, atol=resolution * scale * 100), key
