@@ -138,6 +138,7 @@ def frames(v: Version) -> st.SearchStrategy[FrameOfData]:
         precision_timestamp_s=u32 if v >= (4, 1) else st.just(0),
         precision_timestamp_fraction=u32 if v >= (4, 1) else st.just(0),
         params=u16,
+        software_latency_s=f32 if v < (3, 0) else st.just(0.0),
     )
 
 
@@ -150,6 +151,7 @@ def rigid_body_descriptions(v: Version) -> st.SearchStrategy[RigidBodyDescriptio
         i32,
         vec3,
         _small(marker, 4) if v >= (3, 0) else st.just(()),
+        quat if v >= (4, 2) else st.just((0.0, 0.0, 0.0, 1.0)),
     )
 
 

@@ -37,7 +37,7 @@ from arm_tracking.natnet import (
 
 ROUND_TRIP = settings(max_examples=12, deadline=None)
 # model definitions change layout only at these versions
-MODEL_VERSIONS = [Version(1, 0), Version(2, 0), Version(3, 0), Version(4, 0), Version(4, 1)]
+MODEL_VERSIONS = [Version.parse(v) for v in ('1.0', '2.0', '3.0', '4.0', '4.1', '4.2')]
 
 
 @pytest.mark.parametrize('version', VERSIONS, ids=str)
@@ -66,8 +66,9 @@ def test_each_version_has_its_own_frame_layout():
     size = {str(v): len(encode_packet(frame, v)) for v in VERSIONS}
     assert size['2.6'] - size['2.5'] == 2 + 2  # rigid body params, labeled marker params
     assert size['2.7'] - size['2.6'] == 4  # timestamp float -> double
-    # 3.0: three hi-res stamps and the marker residual; the RB marker count goes away
-    assert size['3.0'] - size['2.11'] == 24 + 4 - 4
+    # 3.0: three hi-res stamps and the marker residual; the RB marker count and the software
+    # latency go away
+    assert size['3.0'] - size['2.11'] == 24 + 4 - 4 - 4
     # 4.1: a byte count for each of the 7 older sections, the asset section, PTP stamps
     assert size['4.1'] - size['4.0'] == 7 * 4 + 8 + 8
 

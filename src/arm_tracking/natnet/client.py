@@ -5,7 +5,10 @@ thread and receives decoded frames through a callback.
 Sockets:
 - command socket bound to (local interface, ephemeral port); connect, model-definition and
   echo requests go from it to (server, command port), replies come back to it. In unicast mode
-  the server also streams frames to this socket (it keeps streaming while keep-alives arrive).
+  the server also streams frames to this socket (it keeps streaming while keep-alives arrive):
+  Motive sends unicast frames to the source address and port of the connect request, not to
+  the advertised data port (the NatNet SDK's NatNetClient.py reads unicast frames on its command
+  socket; libmotioncapture notes the same against Motive 3.1 / NatNet 4.1).
 - multicast data socket (multicast mode only): SO_REUSEADDR, bound to (group, data port) —
   binding to the group (or INADDR_ANY) is what makes Linux deliver multicast; binding to the
   local unicast address receives nothing — and joined to the group on the configured local

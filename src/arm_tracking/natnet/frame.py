@@ -1,9 +1,9 @@
 """NAT_FRAMEOFDATA (message 7): one frame of motion-capture data, per NatNet version.
 
-Layout (little-endian; NatNet SDK PacketClient / NatNetClient.py, versions as there):
+Layout (little-endian), section by section:
 
 - frame number i32
-- marker sets: count i32 [4.1+: section byte count i32], each: name (C string), count i32, xyz f32
+- marker sets: count i32 [4.1+: byte count i32], each: name (C string), count i32, xyz f32
 - legacy "other"/unlabeled markers: count [4.1+: byte count], xyz f32 each
 - rigid bodies: count [4.1+: byte count], each: id i32, position 3 f32, orientation x, y, z, w
   f32; before 3.0 a marker list (count, positions; 2.0+: ids i32, sizes f32); 2.0+ mean error
@@ -16,12 +16,25 @@ Layout (little-endian; NatNet SDK PacketClient / NatNetClient.py, versions as th
   3 has model, 4 unlabeled, 5 active); 3.0+ residual f32
 - force plates (2.9+) and devices (2.11+): count [4.1+: byte count], each: id, channel count,
   each channel: frame count i32, f32 values
+- before 3.0: software latency f32 (seconds)
 - timecode u32, timecode subframe u32; timestamp f64 (2.7+) or f32 (seconds)
 - 3.0+: camera mid-exposure, camera data received, transmit timestamps u64 (server clock ticks)
 - 4.1+: precision timestamp seconds u32, fractional seconds u32
 - frame params u16 (bit 0 recording, bit 1 tracked models changed), end-of-data tag i32
 
-The 4.1+ section byte counts are checked: the items must occupy exactly the stated bytes.
+Checked against (read, not copied): NatNet SDK PacketClient.cpp 2.x and 3.0.1 (Linux port
+b4be1/packet-client-linux) and NatNetClient.py 4.1 / 2025 (OptiTrack/optitrack-blender and the
+SDK's current sample), libmotioncapture's optitrack.cpp (4.1, tested against Motive 3.1):
+
+- 4.1+ byte counts: every section (the eight above) has one, an i32 directly AFTER its item
+  count; it counts the bytes of that section's items only (not the count or itself), so a
+  reader can skip the section (``UnpackDataSize(..., skip)`` adds it to the pointer).
+- the software latency f32 before the timecode exists in 2.x only (removed in 3.0).
+- the end-of-data tag (i32, 0) closes the frame in every version: PacketClient reads it from
+  2.x to 4.x (4.x even locates the frame params as "payload size - 6"); the real NatNet 3.0
+  capture in the fixtures ends with it. NatNetClient.py simply ignores the last 4 bytes.
+
+The 4.1+ byte counts are checked: the items must occupy exactly the stated bytes.
 """
 
 from __future__ import annotations
@@ -193,6 +206,7 @@ class FrameOfData(NamedTuple):
     precision_timestamp_s: int = 0  # 4.1+ (PTP seconds, 0 when not available)
     precision_timestamp_fraction: int = 0
     params: int = 0
+    software_latency_s: float = 0.0  # before 3.0 only
 
     @property
     def is_recording(self) -> bool:
@@ -222,6 +236,7 @@ class _Layout:
         self.double_timestamp = v >= (2, 7)
         self.hires_stamps = v >= (3, 0)
         self.precision_stamp = v >= (4, 1)
+        self.software_latency = v < (3, 0)
         # rigid body head: id, position, orientation (+ mean error, params when not inline)
         self.rb_head = struct.Struct('<i3f4f')
         tail = ('f' if self.rb_mean_error else '') + ('H' if self.rb_params else '')
@@ -232,7 +247,8 @@ class _Layout:
         self.asset_rb = struct.Struct('<i3f4ffH')
         self.asset_marker = struct.Struct('<i3ffHf')
         self.timestamp = struct.Struct('<d' if self.double_timestamp else '<f')
-        suffix = '<II' + ('d' if self.double_timestamp else 'f')
+        suffix = '<' + ('f' if self.software_latency else '') + 'II'
+        suffix += 'd' if self.double_timestamp else 'f'
         suffix += 'QQQ' if self.hires_stamps else ''
         suffix += 'II' if self.precision_stamp else ''
         self.suffix = struct.Struct(suffix + 'Hi')
@@ -451,6 +467,10 @@ def decode_frame(r: Reader, version: Version) -> FrameOfData:
         _short(r, o, suffix.size, 'frame suffix (timecode, timestamps, params, end tag)')
     s = suffix.unpack_from(data, o)
     r.offset = o + suffix.size
+    latency_s = 0.0
+    if lay.software_latency:
+        latency_s = s[0]
+        s = s[1:]
     i = 3
     mid = received = transmit = prec_s = prec_frac = 0
     if lay.hires_stamps:
@@ -478,6 +498,7 @@ def decode_frame(r: Reader, version: Version) -> FrameOfData:
         prec_s,
         prec_frac,
         s[i],
+        latency_s,
     )
 
 
@@ -581,7 +602,8 @@ def encode_frame(frame: FrameOfData, version: Version) -> bytes:
         _write_analog(w, frame.force_plates, lay)
     if lay.devices:
         _write_analog(w, frame.devices, lay)
-    suffix: list[float | int] = [frame.timecode, frame.timecode_subframe, frame.timestamp]
+    suffix: list[float | int] = [frame.software_latency_s] if lay.software_latency else []
+    suffix += [frame.timecode, frame.timecode_subframe, frame.timestamp]
     if lay.hires_stamps:
         suffix += [frame.camera_mid_exposure, frame.camera_data_received, frame.transmit]
     if lay.precision_stamp:

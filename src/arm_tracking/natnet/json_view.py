@@ -125,6 +125,7 @@ def frame_to_json(frame: FrameOfData, version: Version) -> dict[str, Any]:
         'precision_timestamp_s': frame.precision_timestamp_s,
         'precision_timestamp_fraction': frame.precision_timestamp_fraction,
         'params': frame.params,
+        **({'software_latency_s': f32(frame.software_latency_s)} if version < (3, 0) else {}),
         'is_recording': frame.is_recording,
         'tracked_models_changed': frame.tracked_models_changed,
     }
@@ -136,6 +137,7 @@ def _rb_description(d: RigidBodyDescription) -> dict[str, Any]:
         'id': d.id,
         'parent_id': d.parent_id,
         'offset': vec(d.offset),
+        'rotation_offset_xyzw': vec(d.rotation_offset_xyzw),  # identity before NatNet 4.2
         'marker_offsets': [vec(m.offset) for m in d.markers],
         'marker_active_labels': [m.active_label for m in d.markers],
         'marker_names': [m.name for m in d.markers],

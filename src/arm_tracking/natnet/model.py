@@ -4,8 +4,9 @@ Layout (NatNet SDK PacketClient / NatNetClient.py): dataset count i32, then per 
 i32 [4.1+: the dataset's byte count i32, checked] and the description:
 
 - 0 marker set: name, marker count, marker names (C strings)
-- 1 rigid body: [2.0+: name], id i32, parent id i32, offset 3 f32; 3.0+: marker count, marker
-  offsets 3 f32 each, active labels i32 each; 4.0+: marker names (C strings)
+- 1 rigid body: [2.0+: name], id i32, parent id i32, offset 3 f32; [4.2+: rotation offset
+  x, y, z, w f32]; 3.0+: marker count, marker offsets 3 f32 each, active labels i32 each; 4.0+:
+  marker names (C strings)
 - 2 skeleton: name, id, rigid body count, rigid body descriptions
 - 3 force plate: id, serial, width f32, length f32, origin 3 f32, 12x12 f32 calibration matrix,
   4x3 f32 corners, plate type i32, channel data type i32, channel count, channel names
@@ -14,8 +15,11 @@ i32 [4.1+: the dataset's byte count i32, checked] and the description:
 - 6 asset (4.1+): name, asset type i32, id i32, rigid body count, rigid body descriptions,
   marker count, markers (name, id, position 3 f32, size f32, params u16)
 
-No streamed NatNet version up to 4.1 carries a rigid-body rotation offset in the description:
-the pivot offset is a position only (``offset``).
+Rigid-body description per version, checked against NatNet SDK PacketClient.cpp 3.0.1 and
+NatNetClient.py 4.1 and 2025 (read, not copied): 2.x has no marker list; 3.x adds marker offsets
+and active labels but no marker names; 4.0 and 4.1 add the marker names; 4.2 adds the rotation
+offset (a quaternion right after the position offset). The 4.1+ dataset byte count counts one
+description (unlike a frame section's, which counts all items of the section).
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ class RigidBodyDescription:
     parent_id: int = -1
     offset: Vec3 = (0.0, 0.0, 0.0)
     markers: tuple[RigidBodyMarkerDescription, ...] = ()  # 3.0+
+    rotation_offset_xyzw: Quat = (0.0, 0.0, 0.0, 1.0)  # 4.2+
 
 
 @dataclass(frozen=True)
@@ -177,6 +182,7 @@ def _rigid_body(r: Reader, v: Version) -> RigidBodyDescription:
     rb_id = r.i32('rigid body id')
     parent_id = r.i32('rigid body parent id')
     offset = r.vec3('rigid body offset')
+    rotation: Quat = r.quat('rigid body rotation offset') if v >= (4, 2) else (0.0, 0.0, 0.0, 1.0)
     markers: tuple[RigidBodyMarkerDescription, ...] = ()
     if v >= (3, 0):
         n = r.count('rigid body marker', 16 + (1 if v >= (4, 0) else 0))
@@ -189,7 +195,7 @@ def _rigid_body(r: Reader, v: Version) -> RigidBodyDescription:
             RigidBodyMarkerDescription((o[0], o[1], o[2]), int(label), names[i] if names else '')
             for i, (o, label) in enumerate(zip(offsets, labels, strict=True))
         )
-    return RigidBodyDescription(name, rb_id, parent_id, offset, markers)
+    return RigidBodyDescription(name, rb_id, parent_id, offset, markers, rotation)
 
 
 def _force_plate(r: Reader) -> ForcePlateDescription:
@@ -287,6 +293,8 @@ def _write_rigid_body(w: Writer, d: RigidBodyDescription, v: Version) -> None:
     w.pack(I32, d.id)
     w.pack(I32, d.parent_id)
     w.pack(VEC3, *d.offset)
+    if v >= (4, 2):
+        w.pack(QUAT, *d.rotation_offset_xyzw)
     if v >= (3, 0):
         w.pack(I32, len(d.markers))
         for m in d.markers:
