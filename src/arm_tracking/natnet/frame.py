@@ -40,9 +40,11 @@ The 4.1+ byte counts are checked: the items must occupy exactly the stated bytes
 from __future__ import annotations
 
 import struct
-from functools import lru_cache, partial
-from typing import NamedTuple, NoReturn
+from collections.abc import Sequence
+from functools import partial
+from typing import Any, NamedTuple, NoReturn
 
+from arm_tracking.natnet.records import Records
 from arm_tracking.natnet.wire import F32, I32, VEC3, Quat, Reader, Vec3, Version, Writer
 
 # Labeled marker parameter bits (NatNet SDK sMarker::params).
@@ -175,7 +177,7 @@ class Asset(NamedTuple):
 
 class MarkerSet(NamedTuple):
     name: str
-    markers: tuple[Vec3, ...]
+    markers: Sequence[Vec3]
 
 
 class AnalogData(NamedTuple):
@@ -186,15 +188,19 @@ class AnalogData(NamedTuple):
 
 
 class FrameOfData(NamedTuple):
-    """One NAT_FRAMEOFDATA message (a NamedTuple: immutable and cheap to build at 360 Hz)."""
+    """One NAT_FRAMEOFDATA message (a NamedTuple: immutable and cheap to build at 360 Hz).
+
+    The record arrays are sequences: tuples when built by hand, :class:`Records` (unpacked on
+    first use, equal to the tuple of the same items) when decoded by the fast path.
+    """
 
     frame_number: int
-    marker_sets: tuple[MarkerSet, ...] = ()
-    unlabeled_markers: tuple[Vec3, ...] = ()
-    rigid_bodies: tuple[RigidBody, ...] = ()
+    marker_sets: Sequence[MarkerSet] = ()
+    unlabeled_markers: Sequence[Vec3] = ()
+    rigid_bodies: Sequence[RigidBody] = ()
     skeletons: tuple[Skeleton, ...] = ()
     assets: tuple[Asset, ...] = ()
-    labeled_markers: tuple[LabeledMarker, ...] = ()
+    labeled_markers: Sequence[LabeledMarker] = ()
     force_plates: tuple[AnalogData, ...] = ()
     devices: tuple[AnalogData, ...] = ()
     timecode: int = 0
@@ -252,11 +258,28 @@ class _Layout:
         suffix += 'QQQ' if self.hires_stamps else ''
         suffix += 'II' if self.precision_stamp else ''
         self.suffix = struct.Struct(suffix + 'Hi')
+        # Fast path (3.0+, see _decode_fast): the section header is the count [+ byte count];
+        # the frame number is read with the first header, and the sections that are usually
+        # empty are read together with their neighbours in one unpack.
+        self.fast = v >= (3, 0)
+        hdr = 'ii' if self.section_sizes else 'i'
+        self.hdr = struct.Struct('<' + hdr)
+        self.prefix = struct.Struct('<i' + hdr)  # frame number, marker set header
+        self.middle = struct.Struct('<' + hdr * (2 if self.assets else 1))  # skeletons, assets
+        self.middle_zeros = (0,) * (len(self.middle.format) - 1)
+        # force plates and devices headers (empty in the fast path), suffix, end-of-data tag
+        self.tail = struct.Struct('<' + hdr * 2 + suffix[1:] + 'Hi')
+        self.tail_zeros = (0,) * (2 * len(hdr))
 
 
-@lru_cache(maxsize=32)
+_LAYOUTS: dict[Version, _Layout] = {}
+
+
 def _layout(version: Version) -> _Layout:
-    return _Layout(version)
+    lay = _LAYOUTS.get(version)
+    if lay is None:
+        lay = _LAYOUTS[version] = _Layout(version)
+    return lay
 
 
 _new = tuple.__new__
@@ -372,8 +395,130 @@ def _markers_block(r: Reader, o: int, n: int, what: str) -> tuple[tuple[Vec3, ..
 
 
 def decode_frame(r: Reader, version: Version) -> FrameOfData:
-    """Decode the payload at ``r`` (header already consumed) as a frame of ``version``."""
+    """Decode the payload at ``r`` (header already consumed) as a frame of ``version``.
+
+    NatNet 3.0+ frames first go through :func:`_decode_fast`; whatever it does not accept
+    (malformed packets, skeletons, assets, force plates, devices) is decoded by
+    :func:`_decode_strict`, which names the problem and byte offset of a bad packet.
+    """
     lay = _layout(version)
+    if lay.fast:
+        try:
+            frame = _decode_fast(r.data, r.offset, r.end, lay)
+        except struct.error:  # read past the end: the strict decoder says where and why
+            frame = None
+        if frame is not None:
+            r.offset = r.end
+            return frame
+    return _decode_strict(r, lay)
+
+
+_ZERO_LATENCY = (0.0,)
+_NO_PRECISION_STAMP = (0, 0)
+
+
+def _make_rigid_body(values: tuple[Any, ...]) -> RigidBody:
+    return _new(RigidBody, values + _NO_MARKERS)  # type: ignore[no-any-return]
+
+
+def _decode_fast(data: bytes, o: int, end: int, lay: _Layout) -> FrameOfData | None:
+    """A whole NatNet 3.0+ frame whose skeleton, asset, force plate and device sections are
+    empty, or None when the packet is anything else (then the strict decoder runs).
+
+    Accepts exactly what :func:`_decode_strict` accepts (a differential fuzz test checks this):
+    every count is checked against the bytes left before a block is sliced, 4.1+ byte counts
+    must equal the items' size, and the frame must end exactly at ``end``. The fixed-size record
+    arrays (markers, rigid bodies, labeled markers) are unpacked by ``iter_unpack`` and turned
+    into records without a Python frame per record. May raise ``struct.error`` (caller falls back).
+    """
+    sized = lay.section_sizes
+    hdr = lay.hdr
+    hs = hdr.size
+
+    t = lay.prefix.unpack_from(data, o)
+    o += lay.prefix.size
+    frame_number = t[0]
+    n = t[1]
+    marker_sets: tuple[MarkerSet, ...] = ()
+    if n:
+        if n < 0 or 5 * n > end - o:
+            return None
+        section_end = o + t[2] if sized else -1
+        sets = []
+        for _ in range(n):
+            nul = data.find(b'\0', o, end)
+            if nul < 0:
+                return None
+            name = data[o:nul].decode('utf-8', errors='replace')
+            m = I32.unpack_from(data, nul + 1)[0]
+            o = nul + 5
+            size = 12 * m
+            if m < 0 or size > end - o:
+                return None
+            sets.append(_new(MarkerSet, (name, Records(data[o : o + size], VEC3, m))))
+            o += size
+        if sized and o != section_end:
+            return None
+        marker_sets = tuple(sets)
+    elif sized and t[2]:
+        return None
+
+    t = hdr.unpack_from(data, o)
+    o += hs
+    n = t[0]
+    size = 12 * n
+    if n < 0 or size > end - o or (sized and t[1] != size):
+        return None
+    unlabeled: Sequence[Vec3] = ()
+    if n:
+        unlabeled = Records(data[o : o + size], VEC3, n)
+        o += size
+
+    t = hdr.unpack_from(data, o)
+    o += hs
+    n = t[0]
+    record = lay.rb_full
+    size = record.size * n
+    if n < 0 or size > end - o or (sized and t[1] != size):
+        return None
+    bodies: Sequence[RigidBody] = ()
+    if n:
+        bodies = Records(data[o : o + size], record, n, _make_rigid_body)
+        o += size
+
+    if lay.middle.unpack_from(data, o) != lay.middle_zeros:
+        return None  # skeletons or assets
+    o += lay.middle.size
+
+    t = hdr.unpack_from(data, o)
+    o += hs
+    n = t[0]
+    record = lay.lm
+    size = record.size * n
+    if n < 0 or size > end - o or (sized and t[1] != size):
+        return None
+    labeled: Sequence[LabeledMarker] = ()
+    if n:
+        labeled = Records(data[o : o + size], record, n, _new_labeled_marker)
+        o += size
+
+    tail = lay.tail
+    if o + tail.size != end:
+        return None
+    s = tail.unpack_from(data, o)
+    k = len(lay.tail_zeros)
+    if s[:k] != lay.tail_zeros:
+        return None  # force plates or devices
+    head = (frame_number, marker_sets, unlabeled, bodies, (), (), labeled, (), ())
+    if lay.precision_stamp:  # timecode ... params, then the latency that 3.0+ lacks
+        return _new(FrameOfData, head + s[k:-1] + _ZERO_LATENCY)
+    return _new(
+        FrameOfData, head + s[k : k + 6] + _NO_PRECISION_STAMP + s[k + 6 : k + 7] + _ZERO_LATENCY
+    )
+
+
+def _decode_strict(r: Reader, lay: _Layout) -> FrameOfData:
+    """Any frame, field by field; a bad packet ends in a NatNetError naming problem and offset."""
     data = r.data
     end = r.end
     o = r.offset
