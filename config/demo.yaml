@@ -33,6 +33,7 @@
 /**/natnet_bridge:
   ros__parameters:
     server_address: 127.0.0.1
+    local_interface: 127.0.0.1
     connection_type: unicast
     command_port: 1510
     data_port: 1511
