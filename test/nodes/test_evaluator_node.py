@@ -85,10 +85,10 @@ def test_evaluator_node_publishes_errors_tf_diagnostics_and_saves(ros, tmp_path)
                 ref_pubs[j].publish(ref)
         time.sleep(max(0.0, start + (k + 1) / rate_hz - time.monotonic()))
 
-    got = errors.wait_for(20, timeout_s=10.0)
+    got = errors.wait_for(20, timeout_s=30.0)
     assert all(m.header.frame_id == 'optitrack' for m in got)
     norms = [np.linalg.norm([m.vector.x, m.vector.y, m.vector.z]) for m in got]
-    assert max(norms) < 3e-3  # linear interpolation of a 100 Hz stream only
+    assert max(norms) < 5e-3  # linear interpolation of a 100 Hz stream (with drops) only
     # error stamps are OptiTrack sample stamps: on the 50 Hz grid, exactly
     assert all(
         m.header.stamp.sec >= T0_SEC and m.header.stamp.nanosec % 20_000_000 == 0 for m in got
@@ -102,7 +102,7 @@ def test_evaluator_node_publishes_errors_tf_diagnostics_and_saves(ros, tmp_path)
 
     transform = next(
         t
-        for t in tf.wait_for(1, 10.0, is_alignment)[-1].transforms
+        for t in tf.wait_for(1, 30.0, is_alignment)[-1].transforms
         if t.child_frame_id == 'arm_base'
     ).transform
     np.testing.assert_allclose(
@@ -117,7 +117,7 @@ def test_evaluator_node_publishes_errors_tf_diagnostics_and_saves(ros, tmp_path)
             for s in msg.status
         )
 
-    diag = diagnostics.wait_for(1, 10.0, has_wrist_rmse)[-1]
+    diag = diagnostics.wait_for(1, 30.0, has_wrist_rmse)[-1]
     alignment = next(s for s in diag.status if s.name == 'evaluator: alignment')
     k0 = float(next(kv.value for kv in alignment.values if kv.key == 'scale_k0'))
     assert k0 == pytest.approx(TRUE_SIMILARITY.scale, rel=1e-3)

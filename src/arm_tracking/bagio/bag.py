@@ -7,7 +7,7 @@ to the generic ``rosbags`` deserialiser. Memory stays bounded by the decoded arr
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from operator import itemgetter
 from pathlib import Path
@@ -22,11 +22,16 @@ from arm_tracking.bagio.series import IMU, POSE_STAMPED, ImuSeries, PoseSeries, 
 STORAGES = ('sqlite3', 'mcap')
 SUPPORTED_TYPES = (POSE_STAMPED, IMU)
 _BODY_F64 = {POSE_STAMPED: cdr.POSE_BODY_F64, IMU: cdr.IMU_BODY_F64}
-# Body columns kept after decoding: the pose; Imu orientation, angular velocity, acceleration
-# (covariances dropped early, so a long bag does not hold 27 unused values per message).
-_KEEP = {
-    POSE_STAMPED: np.arange(7),
-    IMU: np.r_[0:4, 13:16, 25:28],
+# Series field -> its columns in the decoded float64 body. Only these (minus skip_fields) are
+# kept after decoding: covariances are dropped early, so a long bag does not hold 27 unused
+# values per Imu message.
+_FIELDS: dict[str, dict[str, slice]] = {
+    POSE_STAMPED: {'position_m': slice(0, 3), 'orientation_xyzw': slice(3, 7)},
+    IMU: {
+        'orientation_xyzw': slice(0, 4),
+        'angular_velocity_rad_s': slice(13, 16),
+        'linear_acceleration_m_s2': slice(25, 28),
+    },
 }
 CHUNK_MESSAGES = 32768
 
@@ -77,33 +82,50 @@ def read_bag(
     topics: Iterable[str] | None = None,
     *,
     progress: Progress | None = None,
+    skip_fields: Collection[str] = (),
+    start_ns: int | None = None,
+    stop_ns: int | None = None,
 ) -> dict[str, Series]:
     """The series of the given topics (default: every PoseStamped and Imu topic in the bag).
 
-    ``stamp_ns`` are the header stamps (measurement times), in bag order. Raises BagError naming
-    the topics the bag has when a requested topic is missing or of an unsupported type.
+    ``stamp_ns`` are the header stamps (measurement times), in storage order. Raises BagError
+    naming the topics the bag has when a requested topic is missing or of an unsupported type.
+
+    ``skip_fields``: series fields not needed (``linear_acceleration_m_s2``, or qualified by type:
+    ``geometry_msgs/msg/PoseStamped:orientation_xyzw``); they come back as read-only NaN
+    placeholders that take no memory, so long bags fit. ``start_ns`` /
+    ``stop_ns``: only messages whose bag (receive) timestamp is in [start_ns, stop_ns).
     """
     from rosbags.rosbag2 import Reader
 
     path = Path(path)
+    skip = frozenset(skip_fields)
+    known = {f for fs in _FIELDS.values() for f in fs}
+    known |= {f'{ty}:{f}' for ty, fs in _FIELDS.items() for f in fs}
+    unknown = skip - known
+    if unknown:
+        raise BagError(f'skip_fields: unknown field(s) {", ".join(sorted(unknown))}')
+    whole = start_ns is None and stop_ns is None
     plain = _plain_sqlite_bag(path)
     if plain is not None:  # fast path: metadata.yaml for the topics, the .db3 files directly
         db_files, info = plain
         available = {t: ty for t, (ty, _) in info.items()}
         wanted = _select_topics(path, available, topics)
-        decoders = {t: _TopicDecoder(t, available[t], info[t][1]) for t in wanted}
+        decoders = {
+            t: _TopicDecoder(t, available[t], info[t][1] if whole else 0, skip) for t in wanted
+        }
         total = sum(info[t][1] for t in wanted)
-        done = _read_sqlite(db_files, decoders, total, progress)
+        done = _read_sqlite(db_files, decoders, total, progress, (start_ns, stop_ns))
     else:
         with _open_reader(path, Reader) as reader:
             available = {c.topic: c.msgtype for c in reader.connections}
             wanted = _select_topics(path, available, topics)
             connections = [c for c in reader.connections if c.topic in wanted]
             total = sum(c.msgcount for c in connections)
-            counts = {c.topic: c.msgcount for c in connections}
-            decoders = {t: _TopicDecoder(t, available[t], counts.get(t, 0)) for t in wanted}
+            counts = {c.topic: c.msgcount for c in connections} if whole else {}
+            decoders = {t: _TopicDecoder(t, available[t], counts.get(t, 0), skip) for t in wanted}
             done = 0
-            for connection, _, raw in reader.messages(connections=connections):
+            for connection, _, raw in reader.messages(connections, start_ns, stop_ns):
                 decoders[connection.topic].add(raw)
                 done += 1
                 if progress is not None and done % CHUNK_MESSAGES == 0:
@@ -146,6 +168,7 @@ def _read_sqlite(
     decoders: Mapping[str, _TopicDecoder],
     total: int,
     progress: Progress | None,
+    time_range: tuple[int | None, int | None] = (None, None),
 ) -> int:
     """Raw payloads straight from the ``messages`` table in storage order, routed per topic in
     chunks with C-level list operations (no Python code per message)."""
@@ -163,9 +186,15 @@ def _read_sqlite(
             if not ids:
                 continue
             marks = ','.join('?' * len(ids))
-            cursor = con.execute(
-                f'SELECT topic_id, data FROM messages WHERE topic_id IN ({marks})', tuple(ids)
-            )
+            query = f'SELECT topic_id, data FROM messages WHERE topic_id IN ({marks})'
+            args: list[int] = list(ids)
+            if time_range[0] is not None:
+                query += ' AND timestamp >= ?'
+                args.append(int(time_range[0]))
+            if time_range[1] is not None:
+                query += ' AND timestamp < ?'
+                args.append(int(time_range[1]))
+            cursor = con.execute(query, args)
             while rows := cursor.fetchmany(CHUNK_MESSAGES):
                 topic_ids, payloads = zip(*rows, strict=True)
                 tid = np.fromiter(topic_ids, dtype=np.int64, count=len(rows))
@@ -215,11 +244,25 @@ def _select_topics(
 class _TopicDecoder:
     """Collects raw payloads of one topic and decodes them chunk by chunk."""
 
-    def __init__(self, topic: str, msgtype: str, expected_count: int = 0) -> None:
+    def __init__(
+        self, topic: str, msgtype: str, expected_count: int = 0, skip: frozenset[str] = frozenset()
+    ) -> None:
         self.topic = topic
         self.msgtype = msgtype
         self.body_f64 = _BODY_F64[msgtype]
-        self.keep = _KEEP[msgtype]
+        kept = {
+            f: c
+            for f, c in _FIELDS[msgtype].items()
+            if f not in skip and f'{msgtype}:{f}' not in skip
+        }
+        self.keep = np.concatenate(
+            [np.zeros(0, np.intp), *(np.arange(c.start, c.stop) for c in kept.values())]
+        )
+        self._columns: dict[str, slice] = {}  # field -> columns in the kept body
+        first = 0
+        for f, c in kept.items():
+            self._columns[f] = slice(first, first + c.stop - c.start)
+            first += c.stop - c.start
         self._pending: list[bytes] = []
         # Filled in place when the bag says how many messages to expect (no concatenation copy
         # at the end); chunks beyond that are kept aside and appended.
@@ -294,9 +337,25 @@ class _TopicDecoder:
             stamps = np.concatenate([stamps, *self._stamps])
             body = np.concatenate([body, *self._bodies])
         self._stamps, self._bodies = [], []
+        n = stamps.shape[0]
+
+        def field(name: str) -> NDArray[np.float64]:
+            if name in self._columns:
+                return body[:, self._columns[name]]
+            width = _FIELDS[self.msgtype][name].stop - _FIELDS[self.msgtype][name].start
+            return np.broadcast_to(np.float64(np.nan), (n, width))  # skipped: no memory
+
         if self.msgtype == POSE_STAMPED:
-            return PoseSeries(stamps, self.frame_id, body[:, 0:3], body[:, 3:7])
-        return ImuSeries(stamps, self.frame_id, body[:, 0:4], body[:, 4:7], body[:, 7:10])
+            return PoseSeries(
+                stamps, self.frame_id, field('position_m'), field('orientation_xyzw')
+            )
+        return ImuSeries(
+            stamps,
+            self.frame_id,
+            field('orientation_xyzw'),
+            field('angular_velocity_rad_s'),
+            field('linear_acceleration_m_s2'),
+        )
 
 
 def _deserialise(group: Sequence[bytes], msgtype: str, body_f64: int) -> cdr.DecodedBlock:

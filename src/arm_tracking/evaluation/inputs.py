@@ -12,7 +12,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from arm_tracking.bagio import BagError, ImuSeries, PoseSeries, list_topics, read_bag
+from arm_tracking.bagio import (
+    POSE_STAMPED,
+    BagError,
+    ImuSeries,
+    PoseSeries,
+    list_topics,
+    read_bag,
+)
 from arm_tracking.bagio.bag import Progress
 from arm_tracking.evaluation.config import EvaluationConfig
 from arm_tracking.evaluation.errors import EvaluationError
@@ -21,6 +28,7 @@ from arm_tracking.evaluation.tracks import Track
 
 FloatArray = NDArray[np.float64]
 NS = 1e-9
+KINEMATICS_CHUNK = 100_000  # samples per kinematics call
 
 
 def _seconds(stamp_ns: NDArray[np.int64]) -> FloatArray:
@@ -60,7 +68,18 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
     if csv_refs and config.reference_csv is None:
         raise EvaluationError('joints use csv: references but reference_csv is not set')
     try:
-        series = read_bag(bag, needed, progress=progress)
+        # Only what the evaluation uses is kept: positions of poses, orientations of IMUs (their
+        # rates only in the calibration window, read apart below), so an hour fits in memory.
+        series = read_bag(
+            bag,
+            needed,
+            progress=progress,
+            skip_fields=(
+                'angular_velocity_rad_s',
+                'linear_acceleration_m_s2',
+                f'{POSE_STAMPED}:orientation_xyzw',
+            ),
+        )
     except BagError as exc:
         raise EvaluationError(str(exc)) from exc
     notes: list[str] = []
@@ -69,8 +88,15 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
             j: _pose_track(series[m.estimate], m.estimate) for j, m in config.joints.items()
         }
     else:
-        imu = {s: series[t] for s, t in config.kinematics.imu_topics.items()}
-        estimate, note = imu_joint_tracks(imu, config, list(config.joints))
+        imu: dict[str, ImuSeries] = {}
+        for segment, topic in config.kinematics.imu_topics.items():
+            s = series.pop(topic)
+            if not isinstance(s, ImuSeries):
+                raise EvaluationError(f'{topic}: expected sensor_msgs/msg/Imu')
+            imu[segment] = s
+        rates = _calibration_rates(bag, config, imu)
+        estimate, note = imu_joint_tracks(imu, config, list(config.joints), rates)
+        del imu
         notes.append(note)
     reference = {
         j: _pose_track(series[m.reference], m.reference)
@@ -95,6 +121,33 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
             'IMU-side stamp; use temporal xcorr with a large enough max_offset_s'
         )
     return Inputs(estimate, reference, kind, notes)
+
+
+def _calibration_rates(
+    bag: Path, config: EvaluationConfig, imu: Mapping[str, ImuSeries]
+) -> dict[str, ImuSeries]:
+    """The IMU messages around the calibration window, with their angular rates (read through
+    the bag's time index; bag receive times differ from header stamps by the latency)."""
+    first = min(int(s.stamp_ns.min()) for s in imu.values() if len(s))
+    a, b = config.kinematics.calibration_window_s
+    margin_ns = 2_000_000_000
+    topics = config.kinematics.imu_topics
+    try:
+        window = read_bag(
+            bag,
+            [topics[s] for s in imu],
+            skip_fields=('orientation_xyzw', 'linear_acceleration_m_s2'),
+            start_ns=first + int(a * 1e9) - margin_ns,
+            stop_ns=first + int(b * 1e9) + margin_ns,
+        )
+    except BagError as exc:
+        raise EvaluationError(str(exc)) from exc
+    out = {}
+    for segment in imu:
+        s = window[topics[segment]]
+        assert isinstance(s, ImuSeries)
+        out[segment] = s
+    return out
 
 
 def _marker_id(joint: str, reference: str) -> int:
@@ -140,12 +193,17 @@ def _pose_track(series: object, topic: str) -> Track:
 
 
 def imu_joint_tracks(
-    imu: Mapping[str, object], config: EvaluationConfig, joints: list[str]
+    imu: Mapping[str, object],
+    config: EvaluationConfig,
+    joints: list[str],
+    rate_series: Mapping[str, ImuSeries] | None = None,
 ) -> tuple[dict[str, Track], str]:
     """Joint positions in arm_base from raw IMU orientations (kinematics contract API).
 
     The segments' streams are slerped onto the upper arm's stamps (never across a gap). The
-    N-pose calibration uses ``kinematics.calibration_window_s`` relative to the first stamp.
+    N-pose calibration uses ``kinematics.calibration_window_s`` relative to the first stamp;
+    its angular rates come from ``rate_series`` (e.g. the window read on its own) or else from
+    ``imu`` itself.
     """
     from arm_tracking.kinematics import ArmModel, Calibration, CalibrationError, joint_positions
 
@@ -162,25 +220,14 @@ def imu_joint_tracks(
     base = 'upper_arm' if 'upper_arm' in series else next(iter(series))
     t = _seconds(np.unique(series[base].stamp_ns))
     orientations: dict[str, FloatArray] = {}
-    rates: dict[str, FloatArray] = {}
     valid = np.ones(t.shape[0], dtype=bool)
     for segment, s in series.items():
-        ts = _seconds(s.stamp_ns)
-        q_s, w_s = s.orientation_xyzw, s.angular_velocity_rad_s
-        if not np.all(np.diff(ts) > 0):  # unsorted or repeated stamps (copies only then)
-            order = np.argsort(s.stamp_ns, kind='stable')
-            ts = ts[order]
-            keep = np.ones(ts.shape[0], dtype=bool)
-            keep[1:] = np.diff(ts) > 0
-            ts, q_s, w_s = ts[keep], q_s[order][keep], w_s[order][keep]
+        ts, q_s = _sorted(_seconds(s.stamp_ns), s.orientation_xyzw)
         if np.array_equal(ts, t):  # sampled together (one clock): nothing to interpolate
-            q, w = q_s, w_s
-            ok = np.all(np.isfinite(q), axis=1)
+            q, ok = q_s, np.all(np.isfinite(q_s), axis=1)
         else:
             q, ok = interpolate_orientations(ts, q_s, t, config.gap_limit_s)
-            w = interpolate_positions(ts, w_s, t, config.gap_limit_s)
         orientations[segment] = q
-        rates[segment] = w
         valid &= ok
     a, b = config.kinematics.calibration_window_s
     window = valid & (t >= t[0] + a) & (t <= t[0] + b)
@@ -189,31 +236,56 @@ def imu_joint_tracks(
             f'calibration window {a:g}..{b:g} s after the first IMU stamp holds '
             f'{np.count_nonzero(window)} complete samples; set kinematics.calibration_window_s'
         )
+    window_rates: dict[str, FloatArray] = {}
+    for segment, s in (rate_series or series).items():
+        ts, w_s = _sorted(_seconds(s.stamp_ns), s.angular_velocity_rad_s)
+        window_rates[segment] = interpolate_positions(ts, w_s, t[window], config.gap_limit_s)
+    # no angular rates recorded: the calibration checks the orientation spread only
+    recorded = all(np.any(np.isfinite(w)) for w in window_rates.values())
     try:
         calibration = Calibration.from_npose(
             {s: q[window] for s, q in orientations.items()},
-            {s: w[window] for s, w in rates.items()},
+            window_rates if recorded else None,
             max_rate_rad_s=config.kinematics.max_calibration_rate_rad_s,
         )
     except CalibrationError as exc:
         raise EvaluationError(f'N-pose calibration failed: {exc}') from exc
-    segments = calibration.segment_orientations({s: q[valid] for s, q in orientations.items()})
-    del orientations, rates
     m = config.model
     model = ArmModel(m.upper_arm_length_m, m.forearm_length_m, m.hand_length_m, m.side)
-    positions = joint_positions(model, segments, config.kinematics.mode)
-    unknown = [j for j in joints if j not in positions]
-    if unknown:
-        raise EvaluationError(
-            f'joints {unknown} are not computed by the kinematics (have {sorted(positions)})'
-        )
+    # Per-sample maps once calibrated: run them in chunks into preallocated outputs, so the
+    # kinematics' temporaries stay bounded on long sessions.
+    index = np.flatnonzero(valid)
+    out = {j: np.empty((index.shape[0], 3)) for j in joints}
+    for start in range(0, index.shape[0], KINEMATICS_CHUNK):
+        rows = index[start : start + KINEMATICS_CHUNK]
+        segments = calibration.segment_orientations({s: q[rows] for s, q in orientations.items()})
+        positions = joint_positions(model, segments, config.kinematics.mode)
+        unknown = [j for j in joints if j not in positions]
+        if unknown:
+            raise EvaluationError(
+                f'joints {unknown} are not computed by the kinematics (have {sorted(positions)})'
+            )
+        for j in joints:
+            out[j][start : start + rows.shape[0]] = positions[j]
+    del orientations
     tv = t[valid]
-    tracks = {j: Track.cleaned(tv, positions[j], f'kinematics:{j}') for j in joints}
+    tracks = {j: Track.cleaned(tv, out[j], f'kinematics:{j}') for j in joints}
     note = (
         f'IMU-side positions computed offline ({config.kinematics.mode} kinematics, '
         f'calibration window {a:g}..{b:g} s): {calibration.summary()}'
     )
     return tracks, note
+
+
+def _sorted(t_s: FloatArray, values: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Strictly increasing times and their rows (copies only when the stream is not)."""
+    if np.all(np.diff(t_s) > 0):
+        return t_s, values
+    order = np.argsort(t_s, kind='stable')
+    t_s, values = t_s[order], values[order]
+    keep = np.ones(t_s.shape[0], dtype=bool)
+    keep[1:] = np.diff(t_s) > 0
+    return t_s[keep], values[keep]
 
 
 def _csv_tracks(

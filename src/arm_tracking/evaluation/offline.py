@@ -40,6 +40,7 @@ def evaluate_bag(
     say(f'aligning ({config.temporal.method} in time, {config.spatial.method} in space)')
     result = evaluate_tracks(inputs.estimate, inputs.reference, config, source=str(bag))
     result.notes[:0] = inputs.notes
+    del inputs  # the matched samples in ``result`` are all the outputs need
     if out_dir is not None:
         say(f'writing {out_dir}')
         write_results(result, Path(out_dir), plots=config.plots, parallel=parallel)

@@ -67,20 +67,24 @@ def figure_names(result: EvaluationResult) -> list[str]:
 def write_errors_csv(result: EvaluationResult, path: Path) -> None:
     """Scored samples of every joint, sorted by time then joint order."""
     names = list(result.joints)
-    blocks = []
-    for k, r in enumerate(result.joints.values()):
-        e = r.error_m[r.scored]
-        t = r.t_s[r.scored]
-        blocks.append(np.column_stack([t, np.full(t.shape[0], k), e, np.linalg.norm(e, axis=1)]))
-    table = np.vstack(blocks) if blocks else np.zeros((0, 6))
-    table = table[np.lexsort((table[:, 1], table[:, 0]))]
-    joint = Choice(table[:, 1].astype(np.intp), names)
-    fields: list[Field] = [Fixed(table[:, 0], 6), ',', joint]
-    for c in range(2, 6):
-        fields += [',', Fixed(table[:, c], 9)]
+    parts = [(r.t_s[r.scored], r.error_m[r.scored]) for r in result.joints.values()]
+    t = np.concatenate([np.zeros(0), *(p[0] for p in parts)])
+    e = np.concatenate([np.zeros((0, 3)), *(p[1] for p in parts)])
+    joint = np.concatenate(
+        [np.zeros(0, np.intp), *(np.full(p[0].shape[0], k, np.intp) for k, p in enumerate(parts))]
+    )
+    del parts
+    order = np.lexsort((joint, t))
     with path.open('wb') as f:
         f.write(b't,joint,ex,ey,ez,e_norm\n')
-        f.write(format_rows(fields, table.shape[0]))
+        for start in range(0, order.shape[0], 200_000):  # bounded memory on long sessions
+            i = order[start : start + 200_000]
+            ei = e[i]
+            fields: list[Field] = [Fixed(t[i], 6), ',', Choice(joint[i], names)]
+            for c in range(3):
+                fields += [',', Fixed(ei[:, c], 9)]
+            fields += [',', Fixed(np.linalg.norm(ei, axis=1), 9)]
+            f.write(format_rows(fields, i.shape[0]))
 
 
 def write_tum(result: EvaluationResult, tum_dir: Path) -> None:
