@@ -1,9 +1,12 @@
 """NatNet benchmarks (issue 5), each printed beside a baseline measured in the same run.
 
 1. Decode throughput of a NatNet 4.1 frame with 3 rigid bodies and 20 labeled markers
-   (goal >= 50,000 frames/s). Baseline: a bare ``struct.unpack_from`` walk over the same bytes
-   that reads every field but builds no objects and checks nothing — the floor for any
-   pure-Python decoder.
+   (goal >= 50,000 frames/s), in frames per CPU-second of this process (the machine is shared;
+   the candidates run in interleaved rounds so they see the same conditions). Baseline: a bare
+   ``struct.unpack_from`` walk over the same bytes that reads every field but builds no objects
+   and checks nothing. ``decode_packet`` keeps the record arrays as checked bytes and builds
+   records on first use, so it is also measured with every record built, and the strict
+   field-by-field decoder (the fallback for malformed or unusual frames) is shown for scale.
 2. CPU share of the natnet_bridge node (rclpy, real DDS, publishing poses, TF and markers)
    receiving a simulated Motive at 360 Hz (multicast on loopback; the simulator runs in a child
    process so its CPU is not counted), over ``--seconds`` (default 60; goal <= 10% of one
@@ -22,6 +25,7 @@ import struct
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
@@ -34,6 +38,8 @@ from arm_tracking.natnet import (
     decode_packet,
     encode_packet,
 )
+from arm_tracking.natnet.frame import _decode_strict, _layout
+from arm_tracking.natnet.wire import Reader
 
 V41 = Version(4, 1)
 GOAL_FRAMES_S = 50_000
@@ -91,17 +97,20 @@ def raw_pass(data: bytes) -> int:
     return o + _SUFFIX.size
 
 
-def rate(fn, arg, seconds: float) -> float:
-    n = 0
-    batch = 1000
-    t0 = time.perf_counter()
-    while True:
-        for _ in range(batch):
-            fn(arg)
-        n += batch
-        elapsed = time.perf_counter() - t0
-        if elapsed >= seconds:
-            return n / elapsed
+def rates(candidates: dict[str, Callable[[], object]], seconds: float) -> dict[str, float]:
+    """Calls per CPU-second of each candidate, measured in interleaved rounds."""
+    calls = dict.fromkeys(candidates, 0)
+    cpu_s = dict.fromkeys(candidates, 0.0)
+    batch = 500
+    deadline = time.monotonic() + seconds * len(candidates)
+    while time.monotonic() < deadline:
+        for name, fn in candidates.items():
+            t0 = time.process_time()
+            for _ in range(batch):
+                fn()
+            cpu_s[name] += time.process_time() - t0
+            calls[name] += batch
+    return {name: calls[name] / max(cpu_s[name], 1e-9) for name in candidates}
 
 
 def bench_decode(seconds: float) -> None:
@@ -109,14 +118,44 @@ def bench_decode(seconds: float) -> None:
     assert raw_pass(packet) == len(packet), 'baseline walk does not match the layout'
     frame = decode_packet(packet, V41)
     assert isinstance(frame, FrameOfData) and len(frame.labeled_markers) == 20
-    rate(lambda p: decode_packet(p, V41), packet, 0.3)  # warm up
-    decoded = rate(lambda p: decode_packet(p, V41), packet, seconds)
-    baseline = rate(raw_pass, packet, seconds)
+    assert decode_strict(packet) == frame
+
+    def decode() -> object:
+        return decode_packet(packet, V41)
+
+    def decode_and_build() -> object:
+        f = decode_packet(packet, V41)
+        assert isinstance(f, FrameOfData)
+        return f.rigid_bodies[0], f.labeled_markers[0]  # the first access builds all records
+
+    found = rates(
+        {
+            'decode': decode,
+            'build': decode_and_build,
+            'strict': lambda: decode_strict(packet),
+            'baseline': lambda: raw_pass(packet),
+        },
+        seconds,
+    )
+    base = found['baseline']
     print(f'decode NatNet 4.1 frame ({len(packet)} bytes, 3 rigid bodies, 20 labeled markers)')
-    print(f'  decode_packet:            {decoded:10,.0f} frames/s  (goal >= {GOAL_FRAMES_S:,})')
-    print(f'  baseline struct walk:     {baseline:10,.0f} frames/s')
-    print(f'  ratio decode / baseline:  {decoded / baseline:10.3f}')
-    print(f'  goal met: {decoded >= GOAL_FRAMES_S}')
+    print('  frames per CPU-second                       rate    ratio to baseline')
+    rows = [
+        ('decode_packet', 'decode'),
+        ('decode_packet + every record built', 'build'),
+        ('strict decoder (fallback path)', 'strict'),
+        ('baseline bare struct walk', 'baseline'),
+    ]
+    for label, key in rows:
+        print(f'  {label:36s} {found[key]:10,.0f}  {found[key] / base:8.3f}')
+    print(f'  goal >= {GOAL_FRAMES_S:,} frames/s met: {found["decode"] >= GOAL_FRAMES_S}')
+
+
+def decode_strict(packet: bytes) -> FrameOfData:
+    r = Reader(packet, 'frame_of_data', V41, 4)
+    frame = _decode_strict(r, _layout(V41))
+    r.expect_end()
+    return frame
 
 
 def _serve(command_port: int, data_port: int, stop: mp.synchronize.Event) -> None:
@@ -242,7 +281,7 @@ def bench_cpu(seconds: float) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=60.0, help='CPU measuring window')
-    parser.add_argument('--decode-seconds', type=float, default=3.0)
+    parser.add_argument('--decode-seconds', type=float, default=2.0, help='per candidate')
     parser.add_argument('--skip-cpu', action='store_true')
     args = parser.parse_args()
     bench_decode(args.decode_seconds)

@@ -394,15 +394,28 @@ def _markers_block(r: Reader, o: int, n: int, what: str) -> tuple[tuple[Vec3, ..
     return tuple(VEC3.iter_unpack(memoryview(r.data)[o : o + size])), o + size
 
 
-def decode_frame(r: Reader, version: Version) -> FrameOfData:
+def fast_frame_datagram(data: bytes, version: Version) -> FrameOfData | None:
+    """A whole NAT_FRAMEOFDATA datagram (header included) through the fast path, or None when
+    the fast path does not take it (then decode it with :func:`decode_frame`, try_fast=False)."""
+    lay = _LAYOUTS.get(version) or _layout(version)
+    if not lay.fast or len(data) < 4 or data[2] | data[3] << 8 != len(data) - 4:
+        return None
+    try:
+        return _decode_fast(data, 4, len(data), lay)
+    except struct.error:
+        return None
+
+
+def decode_frame(r: Reader, version: Version, *, try_fast: bool = True) -> FrameOfData:
     """Decode the payload at ``r`` (header already consumed) as a frame of ``version``.
 
-    NatNet 3.0+ frames first go through :func:`_decode_fast`; whatever it does not accept
-    (malformed packets, skeletons, assets, force plates, devices) is decoded by
-    :func:`_decode_strict`, which names the problem and byte offset of a bad packet.
+    NatNet 3.0+ frames first go through :func:`_decode_fast` (unless ``try_fast`` is False:
+    the caller already tried it); whatever it does not accept (malformed packets, skeletons,
+    assets, force plates, devices) is decoded by :func:`_decode_strict`, which names the
+    problem and byte offset of a bad packet.
     """
     lay = _layout(version)
-    if lay.fast:
+    if lay.fast and try_fast:
         try:
             frame = _decode_fast(r.data, r.offset, r.end, lay)
         except struct.error:  # read past the end: the strict decoder says where and why
@@ -780,4 +793,5 @@ __all__ = [
     'Skeleton',
     'decode_frame',
     'encode_frame',
+    'fast_frame_datagram',
 ]

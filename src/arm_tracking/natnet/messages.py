@@ -27,7 +27,12 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 from arm_tracking.natnet.errors import NatNetError
-from arm_tracking.natnet.frame import FrameOfData, decode_frame, encode_frame
+from arm_tracking.natnet.frame import (
+    FrameOfData,
+    decode_frame,
+    encode_frame,
+    fast_frame_datagram,
+)
 from arm_tracking.natnet.model import (
     ModelDefinitions,
     decode_model_definitions,
@@ -176,6 +181,8 @@ Message = (
     | FrameOfData
 )
 
+_FRAME_ID = bytes([MessageId.FRAME_OF_DATA, 0])  # little-endian u16 message id of a frame
+
 _EMPTY_IDS = frozenset(
     {
         MessageId.REQUEST_MODEL_DEFINITIONS,
@@ -245,6 +252,10 @@ def decode_packet(data: bytes, version: Version | tuple[int, ...] | None = None)
         data = bytes(data)
     if version is not None and type(version) is not Version:
         version = Version.parse(version)  # a plain tuple such as (4, 1)
+    if version is not None and data[:2] == _FRAME_ID:
+        frame = fast_frame_datagram(data, version)  # the 360 Hz case, in one pass
+        if frame is not None:
+            return frame
     if len(data) < 4:
         raise NatNetError(
             f'datagram of {len(data)} bytes is shorter than the 4-byte header', offset=0
@@ -270,7 +281,7 @@ def decode_packet(data: bytes, version: Version | tuple[int, ...] | None = None)
                 'the NatNet version is needed to decode this message', message=name, offset=4
             )
         if message_id == MessageId.FRAME_OF_DATA:
-            msg = decode_frame(r, version)
+            msg = decode_frame(r, version, try_fast=False)
         else:
             msg = decode_model_definitions(r, version)
     elif message_id == MessageId.SERVER_INFO:
