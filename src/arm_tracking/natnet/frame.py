@@ -265,8 +265,9 @@ class _Layout:
         hdr = 'ii' if self.section_sizes else 'i'
         self.hdr = struct.Struct('<' + hdr)
         self.prefix = struct.Struct('<i' + hdr)  # frame number, marker set header
-        self.middle = struct.Struct('<' + hdr * (2 if self.assets else 1))  # skeletons, assets
-        self.middle_zeros = (0,) * (len(self.middle.format) - 1)
+        middle = hdr * (2 if self.assets else 1)  # skeleton [and asset] section headers
+        self.middle = struct.Struct('<' + middle)
+        self.middle_zeros = (0,) * len(middle)
         # force plates and devices headers (empty in the fast path), suffix, end-of-data tag
         self.tail = struct.Struct('<' + hdr * 2 + suffix[1:] + 'Hi')
         self.tail_zeros = (0,) * (2 * len(hdr))
@@ -278,6 +279,8 @@ _LAYOUTS: dict[Version, _Layout] = {}
 def _layout(version: Version) -> _Layout:
     lay = _LAYOUTS.get(version)
     if lay is None:
+        if len(_LAYOUTS) >= 64:  # versions come from the network: keep the cache bounded
+            _LAYOUTS.clear()
         lay = _LAYOUTS[version] = _Layout(version)
     return lay
 
@@ -441,8 +444,9 @@ def _decode_fast(data: bytes, o: int, end: int, lay: _Layout) -> FrameOfData | N
     Accepts exactly what :func:`_decode_strict` accepts (a differential fuzz test checks this):
     every count is checked against the bytes left before a block is sliced, 4.1+ byte counts
     must equal the items' size, and the frame must end exactly at ``end``. The fixed-size record
-    arrays (markers, rigid bodies, labeled markers) are unpacked by ``iter_unpack`` and turned
-    into records without a Python frame per record. May raise ``struct.error`` (caller falls back).
+    arrays (marker positions, rigid bodies, labeled markers) stay the checked bytes, in
+    :class:`Records` that unpack and build them on first use; the empty sections are read
+    with their neighbours. May raise ``struct.error`` (the caller then falls back).
     """
     sized = lay.section_sizes
     hdr = lay.hdr
