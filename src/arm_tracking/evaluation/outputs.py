@@ -10,6 +10,7 @@ the fitted similarity independently.
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arm_tracking.evaluation.pipeline import EvaluationResult
-from arm_tracking.evaluation.textformat import Choice, Field, Fixed, format_rows
+from arm_tracking.evaluation.textformat import Choice, Field, Fixed, iter_rows
 
 FloatArray = NDArray[np.float64]
 PLOT_MAX_POINTS = 3000  # per line: a 720-pixel-wide figure shows no more; Agg time grows
@@ -64,27 +65,32 @@ def figure_names(result: EvaluationResult) -> list[str]:
     return [f'error_{joint}.png' for joint in result.joints] + ['trajectories_3d.png']
 
 
-def write_errors_csv(result: EvaluationResult, path: Path) -> None:
-    """Scored samples of every joint, sorted by time then joint order."""
+def write_errors_csv(result: EvaluationResult, path: Path, chunk_rows: int = 50_000) -> None:
+    """Scored samples of every joint, sorted by time then joint order; written in time slices
+    (each joint's samples are already in time order), so memory stays bounded."""
     names = list(result.joints)
-    parts = [(r.t_s[r.scored], r.error_m[r.scored]) for r in result.joints.values()]
-    t = np.concatenate([np.zeros(0), *(p[0] for p in parts)])
-    e = np.concatenate([np.zeros((0, 3)), *(p[1] for p in parts)])
-    joint = np.concatenate(
-        [np.zeros(0, np.intp), *(np.full(p[0].shape[0], k, np.intp) for k, p in enumerate(parts))]
-    )
-    del parts
-    order = np.lexsort((joint, t))
+    joints = [(r.t_s[r.scored], r) for r in result.joints.values()]
+    t_all = np.concatenate([np.zeros(0), *(t for t, _ in joints)])
+    edges: NDArray[np.float64] = np.unique(np.r_[np.sort(t_all)[::chunk_rows], np.inf])
+    del t_all
     with path.open('wb') as f:
         f.write(b't,joint,ex,ey,ez,e_norm\n')
-        for start in range(0, order.shape[0], 200_000):  # bounded memory on long sessions
-            i = order[start : start + 200_000]
-            ei = e[i]
-            fields: list[Field] = [Fixed(t[i], 6), ',', Choice(joint[i], names)]
+        for lo, hi in itertools.pairwise(edges):
+            t_parts, e_parts, k_parts = [], [], []
+            for k, (t, r) in enumerate(joints):
+                a, b = np.searchsorted(t, [lo, hi])
+                rows = np.flatnonzero(r.scored)[a:b]
+                t_parts.append(t[a:b])
+                e_parts.append(r.estimate_m[rows] - r.reference_m[rows])
+                k_parts.append(np.full(b - a, k, dtype=np.intp))
+            t, e, joint = np.concatenate(t_parts), np.concatenate(e_parts), np.concatenate(k_parts)
+            order = np.lexsort((joint, t))
+            t, e, joint = t[order], e[order], joint[order]
+            fields: list[Field] = [Fixed(t, 6), ',', Choice(joint, names)]
             for c in range(3):
-                fields += [',', Fixed(ei[:, c], 9)]
-            fields += [',', Fixed(np.linalg.norm(ei, axis=1), 9)]
-            f.write(format_rows(fields, i.shape[0]))
+                fields += [',', Fixed(e[:, c], 9)]
+            fields += [',', Fixed(np.linalg.norm(e, axis=1), 9)]
+            f.writelines(iter_rows(fields, t.shape[0]))
 
 
 def write_tum(result: EvaluationResult, tum_dir: Path) -> None:
@@ -99,7 +105,8 @@ def write_tum(result: EvaluationResult, tum_dir: Path) -> None:
             for c in range(3):
                 fields += [' ', Fixed(positions[:, c], 9)]
             fields.append(' 0 0 0 1')
-            (tum_dir / f'{joint}_{name}.tum').write_bytes(format_rows(fields, r.t_s.shape[0]))
+            with (tum_dir / f'{joint}_{name}.tum').open('wb') as f:
+                f.writelines(iter_rows(fields, r.t_s.shape[0]))
 
 
 def _decimate(n: int) -> slice:
@@ -118,7 +125,7 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 6.5))
         fig.subplots_adjust(left=0.09, right=0.98, top=0.93, bottom=0.08, hspace=0.12)
         s = _decimate(r.t_s.shape[0])
-        e = r.error_m[s] * 1000.0
+        e = (r.estimate_m[s] - r.reference_m[s]) * 1000.0
         t = r.t_s[s] - t0
         scored = r.scored[s]
         for axis, (ax, label) in enumerate(zip(axes, 'xyz', strict=True)):

@@ -23,7 +23,7 @@ from arm_tracking.evaluation.spatial import (
     Similarity,
     three_point,
     three_point_robust,
-    umeyama,
+    umeyama_blocks,
 )
 from arm_tracking.evaluation.temporal import (
     TimeAlignment,
@@ -244,15 +244,15 @@ def _fit(matched: Mapping[str, _Matched], config: EvaluationConfig) -> tuple[Sim
     method = config.spatial.method
     if method in ('umeyama', 'umeyama-se3'):
         weights = config.spatial.joint_weights
-        p = np.vstack([m.estimate[m.in_fit] for m in matched.values()])
-        q = np.vstack([m.reference[m.in_fit] for m in matched.values()])
-        w = np.concatenate(
-            [
-                np.full(np.count_nonzero(m.in_fit), float(weights.get(j, 1.0)))
-                for j, m in matched.items()
-            ]
-        )
-        return umeyama(p, q, w, with_scale=method == 'umeyama'), ''
+        blocks = [
+            (
+                _fit_rows(m.estimate, m.in_fit),
+                _fit_rows(m.reference, m.in_fit),
+                float(weights.get(j, 1.0)),
+            )
+            for j, m in matched.items()
+        ]
+        return umeyama_blocks(blocks, with_scale=method == 'umeyama'), ''
     # three-point: frames where all of shoulder, elbow and wrist were matched
     needed = [j for j in JOINT_ORDER if j in matched]
     if len(needed) < 3:
@@ -279,6 +279,10 @@ def _fit(matched: Mapping[str, _Matched], config: EvaluationConfig) -> tuple[Sim
         f'({robust.frames_collinear} collinear frames skipped; median per-frame rotation '
         f'deviation {robust.rotation_spread_deg:.3f} deg)'
     )
+
+
+def _fit_rows(values: FloatArray, in_fit: BoolArray) -> FloatArray:
+    return values if bool(np.all(in_fit)) else values[in_fit]
 
 
 def _at(t_s: FloatArray, values: FloatArray, query: FloatArray) -> FloatArray:

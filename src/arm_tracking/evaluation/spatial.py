@@ -12,6 +12,7 @@ Methods:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,21 +181,40 @@ def umeyama(
     if p.shape != q.shape:
         raise ValueError(f'point sets differ in shape: {p.shape} vs {q.shape}')
     w = np.ones(p.shape[0]) if weights is None else np.asarray(weights, float).reshape(-1)
-    if p.shape[0] < 3 or not np.sum(w) > 0:
+    return umeyama_blocks([(p, q, w)], with_scale)
+
+
+def umeyama_blocks(
+    blocks: Sequence[tuple[FloatArray, FloatArray, FloatArray | float]], with_scale: bool = True
+) -> Similarity:
+    """``umeyama`` over several point sets (e.g. one per joint) without stacking them: the
+    means, then the centred moments, are accumulated block by block (one block-sized
+    temporary at a time), so hours of samples fit in memory. Weights: per point or per block.
+    """
+    n = sum(b[0].shape[0] for b in blocks)
+    ws = [np.broadcast_to(np.asarray(w, float), (p.shape[0],)) for p, _, w in blocks]
+    total = float(sum(np.sum(w) for w in ws))
+    if n < 3 or not total > 0:
         raise DegenerateGeometryError(
-            f'least-squares alignment needs at least 3 weighted points, got {p.shape[0]}'
+            f'least-squares alignment needs at least 3 weighted points, got {n}'
         )
-    w = w / np.sum(w)
-    mu_p, mu_q = w @ p, w @ q
-    pc, qc = p - mu_p, q - mu_q
-    sigma = (qc * w[:, None]).T @ pc  # eq. (38): cross-covariance, OptiTrack x IMU
-    var_p = float(w @ np.sum(pc * pc, axis=1))  # eq. (36)
+    mu_p = sum((w @ p for (p, _, _), w in zip(blocks, ws, strict=True)), np.zeros(3)) / total
+    mu_q = sum((w @ q for (_, q, _), w in zip(blocks, ws, strict=True)), np.zeros(3)) / total
+    sigma = np.zeros((3, 3))  # eq. (38): cross-covariance, OptiTrack x IMU
+    cov_p = np.zeros((3, 3))  # its trace is sigma_p^2 of eq. (36)
+    for (p, q, _), w in zip(blocks, ws, strict=True):
+        pc = p - mu_p
+        sigma += np.einsum('i,ij,ik->jk', w, q - mu_q, pc)
+        cov_p += np.einsum('i,ij,ik->jk', w, pc, pc)
+    sigma /= total
+    cov_p /= total
+    var_p = float(np.trace(cov_p))
     U, D, Vt = np.linalg.svd(sigma)
-    spread = np.linalg.svd((pc * np.sqrt(w)[:, None]), compute_uv=False)
+    spread = np.sqrt(np.clip(np.linalg.eigvalsh(cov_p)[::-1], 0.0, None))  # RMS extent per axis
     if var_p <= 0 or spread[1] <= 1e-9 * max(spread[0], 1e-300) or D[1] <= 1e-12 * D[0]:
         raise DegenerateGeometryError(
-            'least-squares alignment: the IMU-side points lie on a line or a point (singular '
-            f'values of the centred points {np.array2string(spread, precision=3)}); the rotation '
+            'least-squares alignment: the IMU-side points lie on a line or a point (RMS extent '
+            f'along the principal axes {np.array2string(spread, precision=3)} m); the rotation '
             'about that line is undetermined. Record motion that spans a plane or a volume.'
         )
     S = np.eye(3)

@@ -9,7 +9,7 @@ fraction of the cost.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,9 +86,13 @@ def _choice(column: Choice, n: int) -> tuple[NDArray[np.uint8], NDArray[np.bool_
     return table[index], keep
 
 
-def format_rows(fields: Sequence[Field], rows: int, chunk_rows: int = 200_000) -> bytes:
+def format_rows(fields: Sequence[Field], rows: int, chunk_rows: int = 50_000) -> bytes:
     """Text of ``rows`` rows, each the concatenation of the fields, ending with a newline."""
-    out: list[bytes] = []
+    return b''.join(iter_rows(fields, rows, chunk_rows))
+
+
+def iter_rows(fields: Sequence[Field], rows: int, chunk_rows: int = 50_000) -> Iterator[bytes]:
+    """``format_rows`` in pieces of ``chunk_rows`` rows (for writing long tables to a file)."""
     for start in range(0, rows, chunk_rows):
         stop = min(rows, start + chunk_rows)
         n = stop - start
@@ -109,5 +113,4 @@ def format_rows(fields: Sequence[Field], rows: int, chunk_rows: int = 200_000) -
                 masks.append(m)
         chars = np.hstack(parts)
         keep = np.hstack(masks)
-        out.append(chars[keep].tobytes())
-    return b''.join(out)
+        yield chars[keep].tobytes()
