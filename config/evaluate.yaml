@@ -42,7 +42,7 @@ temporal:
   smoothing_s: 0.02      # half window of the centred-difference joint speed (xcorr)
   estimate_skew: true    # xcorr: also fit a clock rate difference from windowed offsets
                          # (skipped, with a note, on recordings shorter than 10 s)
-  skew_window_s: 30.0    # xcorr: shortest window of the skew fit (at most 10 windows)
+  skew_window_s: 30.0    # xcorr: shortest window of the skew fit (at most 60 windows)
   paper_weights: {shoulder: 0.6, elbow: 0.3, wrist: 0.1}   # eq. (15) weights
 
 spatial:

@@ -39,7 +39,7 @@ FloatArray = NDArray[np.float64]
 
 TEMPORAL_METHODS = ('none', 'paper', 'xcorr')
 MIN_SKEW_WINDOW_S = 5.0
-MAX_SKEW_WINDOWS = 10
+MAX_SKEW_WINDOWS = 60
 REFINE_MAX_POINTS = 15_000  # per joint, for the continuous offset refinement
 PAPER_WEIGHTS = {'shoulder': 0.6, 'elbow': 0.3, 'wrist': 0.1}
 
@@ -134,6 +134,54 @@ def golden_section_minimum(
     return 0.5 * (a + b)
 
 
+@dataclass(frozen=True)
+class _Signal:
+    """One joint's normalised speed on the IMU grid (i) and the OptiTrack grid (o)."""
+
+    joint: str
+    gi: FloatArray
+    zi: FloatArray
+    mi: FloatArray  # 1 where the speed is defined, else 0
+    go: FloatArray
+    zo: FloatArray
+    mo: FloatArray
+
+
+def _coarse_peak(
+    signals: list[_Signal], step: float, max_offset_s: float, window: tuple[float, float] | None
+) -> tuple[float, float] | None:
+    """(offset, normalised correlation) at the correlation peak over +-max_offset_s, using the
+    OptiTrack samples in ``window`` (all when None); None when nothing overlaps."""
+    m = int(np.ceil(max_offset_s / step))
+    score, count = np.zeros(2 * m + 1), np.zeros(2 * m + 1)
+    for s in signals:
+        ia, ib, ja, jb = 0, s.go.shape[0], 0, s.gi.shape[0]
+        if window is not None:
+            ia, ib = np.searchsorted(s.go, window)
+            ja, jb = np.searchsorted(
+                s.gi, [window[0] - max_offset_s - step, window[1] + max_offset_s + step]
+            )
+        if ib - ia < 10 or jb - ja < 10:
+            continue
+        corr = cross_correlation(s.zo[ia:ib], s.zi[ja:jb])
+        overlap = cross_correlation(s.mo[ia:ib], s.mi[ja:jb])
+        k = np.arange(-(jb - ja - 1), ib - ia)
+        index = np.rint((s.go[ia] - s.gi[ja] + k * step) / step).astype(np.int64)
+        inside = np.abs(index) <= m
+        np.add.at(score, index[inside] + m, corr[inside])
+        np.add.at(count, index[inside] + m, np.rint(overlap[inside]))
+    if not np.any(count > 0):
+        return None
+    with np.errstate(invalid='ignore', divide='ignore'):
+        normalised = np.where(
+            count >= max(0.25 * float(np.max(count)), 10), score / count, -np.inf
+        )
+    best = int(np.argmax(normalised))
+    if not np.isfinite(normalised[best]):
+        return None
+    return float((best - m) * step), float(normalised[best])
+
+
 def xcorr(
     imu: Mapping[str, Track], optitrack: Mapping[str, Track], options: XcorrOptions
 ) -> TimeAlignment:
@@ -148,10 +196,7 @@ def xcorr(
         0.5 * h,
         min(min(imu[j].median_period_s(), optitrack[j].median_period_s()) for j in joints),
     )
-    used: list[str] = []
-    score_sum: FloatArray | None = None
-    count_sum: FloatArray | None = None
-    lags_s: FloatArray | None = None
+    signals: list[_Signal] = []
     ref = min(imu[j].start_s for j in joints)
     for j in joints:
         gi = _grid(imu[j].start_s + h, imu[j].end_s - h, step)
@@ -165,38 +210,21 @@ def xcorr(
         zi, zo = _zscore(si), _zscore(so)
         if zi is None or zo is None or gi.shape[0] < 2 or go.shape[0] < 2:
             continue
-        corr = cross_correlation(zo, zi)
-        count = cross_correlation(np.isfinite(so).astype(float), np.isfinite(si).astype(float))
-        k = np.arange(-(gi.shape[0] - 1), go.shape[0])
-        offsets = go[0] - gi[0] + k * step
-        keep = np.abs(offsets) <= options.max_offset_s
-        # Align every joint onto one lag axis: offsets rounded to the grid step.
-        index = np.rint(offsets[keep] / step).astype(np.int64)
-        m = int(np.ceil(options.max_offset_s / step))
-        s_full, c_full = np.zeros(2 * m + 1), np.zeros(2 * m + 1)
-        inside = np.abs(index) <= m
-        np.add.at(s_full, index[inside] + m, corr[keep][inside])
-        np.add.at(c_full, index[inside] + m, np.rint(count[keep][inside]))
-        score_sum = s_full if score_sum is None else np.add(score_sum, s_full)
-        count_sum = c_full if count_sum is None else np.add(count_sum, c_full)
-        lags_s = np.asarray(np.arange(-m, m + 1) * step, dtype=np.float64)
-        used.append(j)
-    if not used or score_sum is None or count_sum is None or lags_s is None:
+        mi, mo = np.isfinite(si).astype(float), np.isfinite(so).astype(float)
+        signals.append(_Signal(j, gi, zi, mi, go, zo, mo))
+    used = [s.joint for s in signals]
+    if not signals:
         raise DegenerateSignalError(
             'xcorr time alignment: no joint moves enough on both sides (speed std below '
             f'{options.min_speed_std_m_s:g} m/s or too few samples); the time offset is not '
             'observable. Use temporal method none, or record motion.'
         )
-    min_count = 0.25 * float(np.max(count_sum))
-    with np.errstate(invalid='ignore', divide='ignore'):
-        normalised = np.where(count_sum >= max(min_count, 10), score_sum / count_sum, -np.inf)
-    best = int(np.argmax(normalised))
-    if not np.isfinite(normalised[best]):
+    found = _coarse_peak(signals, step, options.max_offset_s, None)
+    if found is None:
         raise DegenerateSignalError(
             f'xcorr time alignment: the streams do not overlap within +-{options.max_offset_s:g} s'
         )
-    coarse = float(lags_s[best])
-    peak = float(normalised[best])
+    coarse, peak = found
 
     def cost_factory(window: tuple[float, float] | None) -> Callable[[float], float]:
         samples = []
@@ -248,18 +276,37 @@ def xcorr(
         )
     elif options.estimate_skew:
         # Offsets of consecutive windows (each at least skew_window_s, at most MAX_SKEW_WINDOWS
-        # of them). The drift moves the offset: the first window is searched wide around the
-        # global offset, each next one around its predecessor's.
+        # of them), each found on its own (coarse peak, then refinement), so a drift of any
+        # size is followed; a line through them, refitted without outliers, gives the skew.
         n_windows = int(np.clip(span // options.skew_window_s, 2, MAX_SKEW_WINDOWS))
         edges = o_start + span * np.arange(n_windows + 1) / n_windows
         centres, offsets = [], []
-        for index, (a, b) in enumerate(itertools.pairwise(edges)):
+        for a, b in itertools.pairwise(edges):
+            local = _coarse_peak(signals, step, options.max_offset_s, (a, b))
+            if local is None:
+                continue
             centres.append(0.5 * (a + b) - offset)
-            around = offsets[-1] if offsets else offset
-            offsets.append(refine(around, (a, b), half_steps=2 if index else 6))
-        slope, intercept = np.polyfit(np.asarray(centres) - ref, np.asarray(offsets), 1)
-        offset, skew = float(intercept), float(slope)
+            offsets.append(refine(local[0], (a, b)))
+        fit = _robust_line(np.asarray(centres) - ref, np.asarray(offsets))
+        if fit is None:
+            note = 'clock skew not estimated: fewer than two windows had a usable offset'
+        else:
+            skew, offset = fit
     return TimeAlignment('xcorr', offset, skew, ref, tuple(used), peak, note)
+
+
+def _robust_line(x: FloatArray, y: FloatArray) -> tuple[float, float] | None:
+    """(slope, intercept) of y over x, refitted without points more than 3 robust standard
+    deviations (at least 1 ms) off the first fit; None with fewer than two points."""
+    if x.shape[0] < 2:
+        return None
+    slope, intercept = np.polyfit(x, y, 1)
+    residual = y - (slope * x + intercept)
+    mad = float(np.median(np.abs(residual - np.median(residual))))
+    inliers = np.abs(residual) <= max(3.0 * 1.4826 * mad, 1e-3)
+    if np.count_nonzero(inliers) >= 2:
+        slope, intercept = np.polyfit(x[inliers], y[inliers], 1)
+    return float(slope), float(intercept)
 
 
 def paper_frame_matching(
