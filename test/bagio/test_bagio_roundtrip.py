@@ -197,3 +197,24 @@ def test_progress_reports_reach_the_total(tmp_path):
 def test_series_shape_is_checked():
     with pytest.raises(ValueError, match='position_m has shape'):
         PoseSeries(np.arange(3), 'f', np.zeros((2, 3)), np.zeros((3, 4)))
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_skipped_fields_and_time_range(tmp_path, storage):
+    written = _series(200)
+    write_bag(tmp_path / 'bag', written, storage=storage)
+    imu_topic = '/upper_arm/imu/data'
+    lean = read_bag(
+        tmp_path / 'bag',
+        [imu_topic],
+        skip_fields=('linear_acceleration_m_s2', 'sensor_msgs/msg/Imu:angular_velocity_rad_s'),
+    )[imu_topic]
+    np.testing.assert_array_equal(lean.orientation_xyzw, written[imu_topic].orientation_xyzw)
+    assert lean.linear_acceleration_m_s2.shape == (200, 3)
+    assert np.all(np.isnan(lean.linear_acceleration_m_s2))
+    assert lean.angular_velocity_rad_s.strides == (0, 0)  # a placeholder, no memory
+    start = T0_NS + 17 + 50 * 2_500_000
+    part = read_bag(tmp_path / 'bag', [imu_topic], start_ns=start, stop_ns=start + 10 * 2_500_000)
+    np.testing.assert_array_equal(part[imu_topic].stamp_ns, written[imu_topic].stamp_ns[50:60])
+    with pytest.raises(BagError, match='unknown field'):
+        read_bag(tmp_path / 'bag', skip_fields=('colour',))

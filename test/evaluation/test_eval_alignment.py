@@ -210,3 +210,31 @@ def test_skew_is_skipped_with_a_note_on_short_recordings():
     assert r.time_alignment.skew == 0.0
     assert any('clock skew not estimated' in n for n in r.notes)
     assert abs(r.time_alignment.offset_s - 0.004) < 0.5e-3
+
+
+def test_skew_follows_a_drift_larger_than_the_refinement_range():
+    # 500 ppm over 2 minutes drifts the offset by 60 ms: every window must find its own peak.
+    s = make_session(duration_s=120.0, offset_s=0.050, skew=500e-6, noise_m=0.001, seed=6)
+    a = xcorr(s.estimate, s.reference, XcorrOptions(estimate_skew=True, skew_window_s=10.0))
+    assert abs(a.skew - s.skew) < 20e-6
+    assert abs(a.offset_s - s.offset_s) < 1e-3
+
+
+def test_umeyama_blocks_equal_umeyama_on_the_stacked_points():
+    from arm_tracking.evaluation.spatial import umeyama_blocks
+
+    rng = np.random.default_rng(2)
+    blocks = [(rng.normal(size=(n, 3)), None, w) for n, w in ((50, 1.0), (80, 0.5), (30, 2.0))]
+    blocks = [
+        (p, TRUE_SIMILARITY.apply(p) + rng.normal(scale=0.01, size=p.shape), w)
+        for p, _, w in blocks
+    ]
+    stacked = umeyama(
+        np.vstack([b[0] for b in blocks]),
+        np.vstack([b[1] for b in blocks]),
+        np.concatenate([np.full(b[0].shape[0], b[2]) for b in blocks]),
+    )
+    split = umeyama_blocks(blocks)
+    assert split.scale == pytest.approx(stacked.scale, rel=1e-12)
+    np.testing.assert_allclose(split.rotation, stacked.rotation, atol=1e-12)
+    np.testing.assert_allclose(split.translation, stacked.translation, atol=1e-12)

@@ -264,7 +264,7 @@ def xcorr(
         best = float(scan[int(np.argmin([cost(float(x)) for x in scan]))])
         return golden_section_minimum(cost, best - spacing, best + spacing, tolerance=1e-5)
 
-    offset = refine(coarse, None)
+    offset: float | None = None
     skew = 0.0
     note = ''
     o_start = min(optitrack[j].start_s for j in used)
@@ -285,13 +285,15 @@ def xcorr(
             local = _coarse_peak(signals, step, options.max_offset_s, (a, b))
             if local is None:
                 continue
-            centres.append(0.5 * (a + b) - offset)
-            offsets.append(refine(local[0], (a, b)))
+            centres.append(0.5 * (a + b) - local[0])  # on the IMU clock
+            offsets.append(refine(local[0], (a, b), half_steps=1))
         fit = _robust_line(np.asarray(centres) - ref, np.asarray(offsets))
         if fit is None:
             note = 'clock skew not estimated: fewer than two windows had a usable offset'
         else:
             skew, offset = fit
+    if offset is None:  # no skew: one offset refined over the whole overlap
+        offset = refine(coarse, None)
     return TimeAlignment('xcorr', offset, skew, ref, tuple(used), peak, note)
 
 
