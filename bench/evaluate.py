@@ -19,6 +19,7 @@ the evaluation.
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import tempfile
@@ -40,41 +41,50 @@ def simulate(bag: Path, duration_s: float, storage: str) -> None:
     print(f'simulated {duration_s:g} s session in {time.perf_counter() - t:.1f} s: {bag}')
 
 
-def raw_read(bag: Path) -> tuple[float, int]:
+Timing = tuple[float, float]  # (wall s, CPU s: user + system)
+
+
+def raw_read(bag: Path) -> tuple[Timing, int]:
     from rosbags.rosbag2 import Reader
 
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     count = size = 0
     with Reader(bag) as reader:
         for _, _, raw in reader.messages():
             count += 1
             size += len(raw)
-    return time.perf_counter() - t, count
+    return (time.perf_counter() - t, time.process_time() - cpu), count
 
 
-def deserialise_read(bag: Path) -> tuple[float, int]:
+def deserialise_read(bag: Path) -> tuple[Timing, int]:
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     count = 0
     with Reader(bag) as reader:
         for connection, _, raw in reader.messages():
             store.deserialize_cdr(raw, connection.msgtype)
             count += 1
-    return time.perf_counter() - t, count
+    return (time.perf_counter() - t, time.process_time() - cpu), count
 
 
-def evaluate(bag: Path, out: Path) -> float:
-    t = time.perf_counter()
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def evaluate(bag: Path, out: Path) -> Timing:
+    """Wall and CPU time (the process and its joined children) of the command, end to end."""
+    t, cpu = time.perf_counter(), _children_cpu_s()
     subprocess.run(
         [*CLI, 'evaluate', str(bag), '--out', str(out), '--quiet'],
         check=True,
         stdout=subprocess.DEVNULL,
         cwd=ROOT,
     )
-    return time.perf_counter() - t
+    return time.perf_counter() - t, _children_cpu_s() - cpu
 
 
 _PEAK = """
@@ -112,22 +122,34 @@ def main() -> int:
         simulate(bag, args.minutes * 60.0, args.storage)
 
     # Interleaved repeats; the best of each is the figure (the machine is shared and noisy).
-    a_s, b_s, c_s = [], [], []
+    # CPU time is printed beside wall time: on a loaded machine it is the steadier measure.
+    runs: dict[str, list[Timing]] = {'a': [], 'b': [], 'c': []}
     count = 0
     for k in range(args.repeat):
         a, count = raw_read(bag)
         b, _ = deserialise_read(bag)
         c = evaluate(bag, work / f'results_{k}')
-        a_s.append(a)
-        b_s.append(b)
-        c_s.append(c)
-        print(f'  run {k + 1}: (a) {a:.2f} s  (b) {b:.2f} s  (c) {c:.2f} s')
-    a, b, c = min(a_s), min(b_s), min(c_s)
-    print(f'{args.minutes:g}-minute session, {count} messages, {args.storage}:')
-    print(f'  (a) rosbags raw read, no deserialisation : {a:7.2f} s')
-    print(f'  (b) rosbags read + deserialise           : {b:7.2f} s')
-    print(f'  (c) arm-tracking evaluate, end to end    : {c:7.2f} s')
-    print(f'  (c)/(a) = {c / a:.2f}  (goal <= 2.0)   (b)/(c) = {b / c:.2f}  (goal >= 3)')
+        for key, value in zip('abc', (a, b, c), strict=True):
+            runs[key].append(value)
+        print(
+            f'  run {k + 1}: wall/CPU (a) {a[0]:.2f}/{a[1]:.2f} s  (b) {b[0]:.2f}/{b[1]:.2f} s  '
+            f'(c) {c[0]:.2f}/{c[1]:.2f} s'
+        )
+    wall = {k: min(v[0] for v in runs[k]) for k in runs}
+    cpu = {k: min(v[1] for v in runs[k]) for k in runs}
+    print(f'{args.minutes:g}-minute session, {count} messages, {args.storage} (best of runs):')
+    labels = {
+        'a': 'rosbags raw read, no deserialisation',
+        'b': 'rosbags read + deserialise',
+        'c': 'arm-tracking evaluate, end to end',
+    }
+    for key, label in labels.items():
+        print(f'  ({key}) {label:<38}: wall {wall[key]:7.2f} s   CPU {cpu[key]:7.2f} s')
+    for name, m in (('wall', wall), ('CPU', cpu)):
+        print(
+            f'  {name:>4}: (c)/(a) = {m["c"] / m["a"]:.2f} (goal <= 2.0)   '
+            f'(b)/(c) = {m["b"] / m["c"]:.2f} (goal >= 3)'
+        )
 
     if args.hours > 0:
         long_bag = work / f'session_{args.hours:g}h_{args.storage}'
