@@ -140,6 +140,7 @@ class Demo:
         self.args = args
         self.classes = classes
         self._stop = threading.Event()
+        self._stopped = False
         self._t0 = time.monotonic()
         self.quiet = bool(args.quiet)
 
@@ -221,14 +222,17 @@ class Demo:
             valid_end = dict(rig.motive_source.valid_frames)
             counts_end = received()
             rss_end = _rss_mb()
+            clock_resets = _clock_filter_resets(drivers)
+            # Stop every thread first: the evaluation and its plots then have the CPU (and the
+            # GIL) to themselves; the evaluator keeps its buffered data.
+            self._stop_system(executors, nodes, spins, rig)
             evaluator = next(n for n in nodes if n.get_name() == 'evaluator')
             self.log('evaluating (results folder and plots) ...')
             results = self._save(evaluator)
             self.log(f'results written to {results["_path"]}')
         finally:
-            self._stop.set()
-            self._shutdown(executors, context, nodes, spins)
-            rig.stop()
+            self._stop_system(executors, nodes, spins, rig)
+            self._release(context, nodes)
         truth = rig.session.spatial.as_dict()
         drops = _dropped(
             served_start=served_at_start,
@@ -244,6 +248,7 @@ class Demo:
             drops=drops,
             rig=rig,
             rss=(rss_start, rss_warm, rss_end),
+            clock_resets=clock_resets,
             wall_s=time.monotonic() - wall_start,
             args=a,
         )
@@ -407,12 +412,14 @@ class Demo:
         metrics['_path'] = str(path)
         return metrics
 
-    @staticmethod
-    def _shutdown(
-        executors: list[Any], context: Any, nodes: list[Any], spins: list[threading.Thread]
+    def _stop_system(
+        self, executors: list[Any], nodes: list[Any], spins: list[threading.Thread], rig: Any
     ) -> None:
-        import rclpy
-
+        """Stops spinning, the nodes' own threads and the devices (idempotent)."""
+        if self._stopped:
+            return
+        self._stopped = True
+        self._stop.set()
         for spin in spins:
             if spin.is_alive():
                 spin.join(timeout=2.0)
@@ -420,10 +427,27 @@ class Demo:
             _close(node)
         for executor in executors:
             executor.shutdown(timeout_sec=2.0)  # waits for callbacks still running
+        rig.stop()
+
+    @staticmethod
+    def _release(context: Any, nodes: list[Any]) -> None:
+        import rclpy
+
         for node in nodes:
             with contextlib.suppress(Exception):
                 node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _clock_filter_resets(drivers: dict[str, Any]) -> dict[str, int]:
+    """How often each driver's device-clock filter restarted (stamp jumps), -1 if unknown."""
+    out = {}
+    for segment, driver in drivers.items():
+        resets = getattr(
+            getattr(getattr(driver, 'link', None), 'clock_filter', None), 'resets', -1
+        )
+        out[segment] = int(resets)
+    return out
 
 
 def _fast_executor(context: Any) -> Any:
@@ -481,6 +505,7 @@ def _summary(
     drops: list[tuple[str, int, int]],
     rig: Any,
     rss: tuple[float, float, float],
+    clock_resets: dict[str, int],
     wall_s: float,
     args: argparse.Namespace,
 ) -> str:
@@ -523,7 +548,8 @@ def _summary(
     rss_start, rss_warm, rss_end = rss
     minutes = max(0.75 * args.duration / 60.0, 1e-9)
     lines += [
-        f'device-side drops (pty full / late thread): {device_drops}',
+        f'device-side drops (pty full / late thread): {device_drops}; IMU clock-filter '
+        f'restarts: {clock_resets}',
         f'memory: {rss_start:.0f} MB at motion start, {rss_warm:.0f} MB at 25 %, '
         f'{rss_end:.0f} MB at the end: {(rss_end - rss_warm) / minutes:+.2f} MB/min after '
         'warm-up (the evaluator keeps every sample for its results)',
