@@ -170,3 +170,43 @@ def test_raw_imu_bag_runs_the_kinematics_offline(tmp_path, capsys):
     assert metrics['joints']['wrist']['rmse']['norm'] < 0.03
     report = (out / 'report.md').read_text()
     assert 'computed offline (direct kinematics' in report
+
+
+def test_motive_csv_as_the_ground_truth(tmp_path, capsys, session):
+    from eval_synthetic import T0_S
+
+    bag = _pose_bag(tmp_path / 'bag', session, only={f'/arm/{j}/pose' for j in session.estimate})
+    joints = list(session.reference)
+    t = session.reference['wrist'].t_s
+    header = [
+        'Format Version,1.23,Take Name,synthetic,Length Units,Meters',
+        '',
+        ',Type,' + ','.join(['Rigid Body'] * 7 * len(joints)),
+        ',Name,' + ','.join(j for j in joints for _ in range(7)),
+        ',ID,' + ','.join(str(k) for k, _ in enumerate(joints) for _ in range(7)),
+        ',,' + ','.join((['Rotation'] * 4 + ['Position'] * 3) * len(joints)),
+        'Frame,Time (Seconds),' + ','.join(['X', 'Y', 'Z', 'W', 'X', 'Y', 'Z'] * len(joints)),
+    ]
+    lines = []
+    for n, ti in enumerate(t):
+        cells = [str(n), f'{ti - T0_S:.9f}']
+        for j in joints:
+            p = session.reference[j].position_m[n]
+            cells += ['0', '0', '0', '1', *(f'{v:.9f}' for v in p)]
+        lines.append(','.join(cells))
+    csv_path = tmp_path / 'take.csv'
+    csv_path.write_text('\n'.join(header + lines) + '\n')
+    cfg = tmp_path / 'c.yaml'
+    cfg.write_text(
+        f'reference_csv: {csv_path}\njoints:\n'
+        + ''.join(f'  {j}: {{reference: "csv:{j}"}}\n' for j in joints)
+    )
+    out = tmp_path / 'out'
+    code = main(
+        ['evaluate', str(bag), '--config', str(cfg), '--out', str(out), '--quiet', '--no-plots']
+    )
+    assert code == 0, capsys.readouterr().err
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert abs(metrics['temporal']['offset_s'] - session.offset_s) < 0.5e-3
+    assert metrics['spatial']['scale'] == pytest.approx(session.similarity.scale, rel=1e-3)
+    assert 'Motive CSV' in (out / 'report.md').read_text()

@@ -1,6 +1,6 @@
 """Resampling of sampled streams onto other times, never across gaps.
 
-Positions interpolate linearly, orientations by spherical linear interpolation (scipy ``Slerp``).
+Positions interpolate linearly, orientations by spherical linear interpolation (slerp).
 A query time is valid only when it lies between two samples less than ``gap_limit_s`` apart;
 everything else is NaN (positions) or reported invalid, so a dropout never becomes a straight
 line that is then scored as if it had been measured.
