@@ -21,6 +21,7 @@ from arm_tracking.bagio import (
     read_bag,
 )
 from arm_tracking.bagio.bag import Progress
+from arm_tracking.bagio.series import Series
 from arm_tracking.evaluation.config import EvaluationConfig
 from arm_tracking.evaluation.errors import EvaluationError
 from arm_tracking.evaluation.resample import interpolate_orientations, interpolate_positions
@@ -43,8 +44,17 @@ class Inputs:
     notes: list[str] = field(default_factory=list)
 
 
-def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None = None) -> Inputs:
-    """Read what ``config`` asks for from ``bag``; EvaluationError lists the bag's topics."""
+def load_inputs(
+    bag: Path,
+    config: EvaluationConfig,
+    progress: Progress | None = None,
+    parallel: bool = False,
+) -> Inputs:
+    """Read what ``config`` asks for from ``bag``; EvaluationError lists the bag's topics.
+
+    ``parallel``: read the OptiTrack topics in a forked child process while this one reads the
+    IMU side (single-threaded callers only, as for ``write_results``).
+    """
     try:
         topics = list_topics(bag)
     except BagError as exc:
@@ -70,16 +80,17 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
     try:
         # Only what the evaluation uses is kept: positions of poses, orientations of IMUs (their
         # rates only in the calibration window, read apart below), so an hour fits in memory.
-        series = read_bag(
-            bag,
-            needed,
-            progress=progress,
-            skip_fields=(
-                'angular_velocity_rad_s',
-                'linear_acceleration_m_s2',
-                f'{POSE_STAMPED}:orientation_xyzw',
-            ),
+        skip = (
+            'angular_velocity_rad_s',
+            'linear_acceleration_m_s2',
+            f'{POSE_STAMPED}:orientation_xyzw',
         )
+        references = [t for t in dict.fromkeys(needed) if t in set(_reference_topics(config))]
+        own = [t for t in dict.fromkeys(needed) if t not in references]
+        if parallel and references and own:
+            series = _read_in_two_processes(bag, own, references, skip, progress)
+        else:
+            series = read_bag(bag, needed, progress=progress, skip_fields=skip)
     except BagError as exc:
         raise EvaluationError(str(exc)) from exc
     notes: list[str] = []
@@ -121,6 +132,66 @@ def load_inputs(bag: Path, config: EvaluationConfig, progress: Progress | None =
             'IMU-side stamp; use temporal xcorr with a large enough max_offset_s'
         )
     return Inputs(estimate, reference, kind, notes)
+
+
+def _reference_topics(config: EvaluationConfig) -> list[str]:
+    return [
+        m.reference
+        for m in config.joints.values()
+        if not m.reference.startswith(('csv:', 'marker:'))
+    ]
+
+
+def _read_in_two_processes(
+    bag: Path,
+    own: list[str],
+    other: list[str],
+    skip: tuple[str, ...],
+    progress: Progress | None,
+) -> dict[str, Series]:
+    """``read_bag`` of ``own`` here and of ``other`` (pose topics) in a forked child, at once:
+    sqlite hands each process only its rows, so two cores share the decoding work."""
+    import multiprocessing
+
+    if 'fork' not in multiprocessing.get_all_start_methods():
+        return read_bag(bag, own + other, progress=progress, skip_fields=skip)
+    context = multiprocessing.get_context('fork')
+    receive, send = context.Pipe(duplex=False)
+
+    def child() -> None:
+        try:
+            poses = read_bag(bag, other, skip_fields=skip)
+            # plain arrays only: the NaN placeholders of skipped fields would pickle in full
+            send.send(
+                (
+                    'ok',
+                    {
+                        t: (s.stamp_ns, s.frame_id, s.position_m)
+                        for t, s in poses.items()
+                        if isinstance(s, PoseSeries)
+                    },
+                )
+            )
+        except Exception as exc:  # reported to the parent, which raises it
+            send.send(('error', str(exc)))
+        finally:
+            send.close()
+
+    process = context.Process(target=child, daemon=True)
+    process.start()
+    send.close()
+    try:
+        series = read_bag(bag, own, progress=progress, skip_fields=skip)
+        status, payload = receive.recv()
+    finally:
+        process.join()
+        receive.close()
+    if status != 'ok':
+        raise BagError(str(payload))
+    for topic, (stamp_ns, frame_id, position_m) in payload.items():
+        placeholder = np.broadcast_to(np.float64(np.nan), (stamp_ns.shape[0], 4))
+        series[topic] = PoseSeries(stamp_ns, frame_id, position_m, placeholder)
+    return series
 
 
 def _calibration_rates(
