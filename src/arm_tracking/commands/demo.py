@@ -3,11 +3,11 @@
 Three simulated Xsens MTi (Xbus over pseudo-terminals) and a simulated Motive NatNet server
 (unicast on 127.0.0.1) play one seeded session (arm_tracking.simulation) in real time. The real
 nodes — ``imu_driver`` ×3 (namespaces upper_arm, forearm, hand), ``arm_kinematics``,
-``natnet_bridge`` and ``evaluator`` — run in this process (rclpy's events executor, plus a
-small multi-threaded one for arm_kinematics) and talk over DDS exactly as they do on a robot.
-Sequence: devices up (arm holding the N-pose) → drivers streaming → motion starts →
-``/arm_kinematics/calibrate`` over the first 2 s of the 3-s N-pose → ``--duration`` s of motion
-→ the evaluator writes its results folder; a summary table goes to stdout, with dropped samples
+``natnet_bridge`` and ``evaluator`` — run in this process on rclpy's events executor and talk
+over DDS exactly as they do on a robot. Sequence: devices up, the arm holding the N-pose →
+drivers streaming → arm_kinematics calibrates over 2 s of it (``calibrate_on_start``; its
+/diagnostics says when) → the session's motion starts → ``--duration`` s later all threads stop
+and the evaluator writes its results folder; a summary table goes to stdout, with dropped samples
 per stream and the process's memory growth (for long runs, e.g. ``--duration 1800``).
 
 Rates: IMUs at 100 Hz and OptiTrack at 120 Hz by default (``--imu-rate`` up to 400): a 30-s demo
@@ -38,6 +38,7 @@ NODE_CLASSES = {
 SEGMENTS = ('upper_arm', 'forearm', 'hand')
 JOINTS = ('shoulder', 'elbow', 'wrist')
 STARTUP_TIMEOUT_S = 20.0
+CALIBRATION_TIMEOUT_S = 20.0
 
 
 class DemoError(RuntimeError):
@@ -134,6 +135,15 @@ class StreamCounts:
         with self.lock:
             return dict(self.counts)
 
+    calibration: dict[str, str] | None = None  # arm_kinematics' latest calibration status
+
+    def on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.name == 'arm_kinematics: calibration':
+                values = {kv.key: kv.value for kv in status.values}
+                values['_message'] = status.message
+                self.calibration = values
+
 
 class Demo:
     def __init__(self, args: argparse.Namespace, classes: dict[str, Any]) -> None:
@@ -152,7 +162,6 @@ class Demo:
 
     def run(self) -> str:
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
 
         from arm_tracking.simulation.optitrack_model import OptiTrackConfig
         from arm_tracking.simulation.rig import NatNetServerConfig, SimulatedRig
@@ -178,11 +187,12 @@ class Demo:
         )
         context = rclpy.Context()
         rclpy.init(context=context)
-        # Most nodes share one light, event-driven executor. arm_kinematics gets its own
-        # multi-threaded one: its ~/calibrate handler waits for IMU callbacks of the same node.
+        # One light, event-driven executor for every node (the wait-set executors cost too much
+        # Python per message at ~1500 messages/s). arm_kinematics therefore calibrates through
+        # its calibrate_on_start parameter: a blocking ~/calibrate call would stall the thread
+        # that delivers the very samples it waits for.
         main_executor = _fast_executor(context)
-        kinematics_executor = MultiThreadedExecutor(num_threads=2, context=context)
-        executors = [main_executor, kinematics_executor]
+        executors = [main_executor]
         nodes: list[Any] = []
         spins = [
             threading.Thread(target=self._spin, args=(e, context), daemon=True) for e in executors
@@ -191,10 +201,7 @@ class Demo:
             nodes = self._create_nodes(context, rig)
             self.log('nodes up: ' + ', '.join(n.get_fully_qualified_name() for n in nodes))
             for node in nodes:
-                if node.get_name() == 'arm_kinematics':
-                    kinematics_executor.add_node(node)
-                else:
-                    main_executor.add_node(node)
+                main_executor.add_node(node)
             monitor, counts = self._monitor(context)
             main_executor.add_node(monitor)
             nodes.append(monitor)
@@ -210,12 +217,12 @@ class Demo:
             for spin in spins:
                 spin.start()
             self._wait_for_streams(received)
+            self._wait_calibrated(counts)
             rig.clock.start()  # the motion (and its 3-s N-pose) starts now
             served_at_start = rig.emitted_samples()
             valid_at_start = dict(rig.motive_source.valid_frames)
             counts_at_start = received()
             rss_start = _rss_mb()
-            self._calibrate(monitor)
             rss_warm = self._wait_motion(rig, received)
             # same instants at start and end: messages in flight cancel out
             served_end = rig.emitted_samples()
@@ -289,6 +296,8 @@ class Demo:
                 c['arm_kinematics'](
                     context=context,
                     parameter_overrides=params(
+                        calibrate_on_start=True,  # the arm holds the N-pose until calibrated
+                        diagnostics_period_s=0.25,
                         # three free-running devices: the closest triple of samples can be
                         # 2/3 of a period apart, so pair within 0.8 periods
                         sync_tolerance_s=min(0.1, 0.8 / a.imu_rate),
@@ -328,6 +337,7 @@ class Demo:
         return nodes
 
     def _monitor(self, context: Any) -> tuple[Any, StreamCounts]:
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from rclpy.node import Node
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -342,6 +352,7 @@ class Demo:
         )
         for topic in [f'/optitrack/rigid_bodies/{j}/pose' for j in JOINTS] + ['/arm/wrist/pose']:
             node.create_subscription(PoseStamped, topic, counts.callback(topic), qos)
+        node.create_subscription(DiagnosticArray, '/diagnostics', counts.on_diagnostics, 50)
         return node, counts
 
     def _wait_for_streams(self, received: Callable[[], dict[str, int]]) -> None:
@@ -362,23 +373,21 @@ class Demo:
             '(see the node log lines above)'
         )
 
-    def _calibrate(self, monitor: Any) -> None:
-        from std_srvs.srv import Trigger
-
-        client = monitor.create_client(Trigger, '/arm_kinematics/calibrate')
-        if not client.wait_for_service(timeout_sec=5.0):
-            raise DemoError('service /arm_kinematics/calibrate is not available')
+    def _wait_calibrated(self, counts: StreamCounts) -> None:
+        """Waits until arm_kinematics reports (on /diagnostics) that its N-pose calibration
+        (calibrate_on_start, over 2 s of the arm hanging still) succeeded."""
         self.log('calibrating: N-pose (arm hanging still) for 2 s ...')
-        future = client.call_async(Trigger.Request())
-        deadline = time.monotonic() + 15.0
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.02)
-        if not future.done():
-            raise DemoError('/arm_kinematics/calibrate did not answer within 15 s')
-        response = future.result()
-        if not response.success:
-            raise DemoError(f'N-pose calibration failed: {response.message}')
-        self.log(f'calibrated: {response.message.split(":")[0]} (details in the node log)')
+        deadline = time.monotonic() + CALIBRATION_TIMEOUT_S
+        while time.monotonic() < deadline:
+            status = counts.calibration
+            if status is not None and status.get('calibrated') == 'True':
+                self.log(f'calibrated: {status.get("_message", "")}')
+                return
+            time.sleep(0.05)
+        last = (counts.calibration or {}).get('last_attempt', 'no calibration status received')
+        raise DemoError(
+            f'arm_kinematics did not calibrate within {CALIBRATION_TIMEOUT_S:.0f} s: {last}'
+        )
 
     def _wait_motion(self, rig: Any, received: Callable[[], dict[str, int]]) -> float:
         """Waits out the motion, printing progress; returns the RSS (MB) at 25 % of it."""
