@@ -10,6 +10,10 @@ drivers streaming → arm_kinematics calibrates over 2 s of it (``calibrate_on_s
 and the evaluator writes its results folder; a summary table goes to stdout, with dropped samples
 per stream and the process's memory growth (for long runs, e.g. ``--duration 1800``).
 
+DDS: the demo uses ROS_DOMAIN_ID as set (so ``ros2 topic echo`` or rviz on this machine can
+watch it) and stays on localhost unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise; give two
+demos running at once different domain ids.
+
 Rates: IMUs at 100 Hz and OptiTrack at 120 Hz by default (``--imu-rate`` up to 400): a 30-s demo
 then needs well under a minute of wall time on a 2-core machine.
 """
