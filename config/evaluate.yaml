@@ -41,8 +41,9 @@ temporal:
   max_offset_s: 1.0      # largest clock offset searched
   smoothing_s: 0.02      # half window of the centred-difference joint speed (xcorr)
   estimate_skew: true    # xcorr: also fit a clock rate difference from windowed offsets
-                         # (skipped, with a note, on recordings shorter than 10 s)
-  skew_window_s: 30.0    # xcorr: shortest window of the skew fit (at most 60 windows)
+                         # (skipped, with a note, on recordings shorter than 15 s)
+  skew_window_s: 30.0    # xcorr: shortest window of the skew fit (3 to 60 windows)
+  max_skew: 0.001        # xcorr: a larger fitted skew is not plausible: not used (noted)
   paper_weights: {shoulder: 0.6, elbow: 0.3, wrist: 0.1}   # eq. (15) weights
 
 spatial:

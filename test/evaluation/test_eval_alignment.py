@@ -238,3 +238,11 @@ def test_umeyama_blocks_equal_umeyama_on_the_stacked_points():
     assert split.scale == pytest.approx(stacked.scale, rel=1e-12)
     np.testing.assert_allclose(split.rotation, stacked.rotation, atol=1e-12)
     np.testing.assert_allclose(split.translation, stacked.translation, atol=1e-12)
+
+
+def test_implausible_skew_is_refused_with_a_note():
+    s = make_session(duration_s=40.0, offset_s=0.0, skew=200e-6, seed=9)
+    options = XcorrOptions(estimate_skew=True, skew_window_s=10.0, max_skew=50e-6)
+    a = xcorr(s.estimate, s.reference, options)
+    assert a.skew == 0.0
+    assert 'clock skew not used' in a.note and '50 ppm' in a.note

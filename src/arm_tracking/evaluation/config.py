@@ -56,6 +56,7 @@ class TemporalConfig:
     smoothing_s: float = 0.02
     estimate_skew: bool = True
     skew_window_s: float = 30.0
+    max_skew: float = 1e-3
     paper_weights: dict[str, float] = field(default_factory=lambda: dict(PAPER_WEIGHTS))
 
 
@@ -153,6 +154,7 @@ class EvaluationConfig:
             ('temporal.max_offset_s', self.temporal.max_offset_s),
             ('temporal.smoothing_s', self.temporal.smoothing_s),
             ('temporal.skew_window_s', self.temporal.skew_window_s),
+            ('temporal.max_skew', self.temporal.max_skew),
         ):
             if not value > 0:
                 raise bad(f'{name} = {value!r} must be > 0')

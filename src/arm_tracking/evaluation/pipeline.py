@@ -117,6 +117,7 @@ def evaluate_tracks(
                 gap_limit_s=config.gap_limit_s,
                 estimate_skew=config.temporal.estimate_skew,
                 skew_window_s=config.temporal.skew_window_s,
+                max_skew=config.temporal.max_skew,
             ),
         )
     else:  # paper: eq. (15) needs a spatial alignment first; start from trusted stamps

@@ -82,6 +82,7 @@ class XcorrOptions:
     gap_limit_s: float = 0.1
     estimate_skew: bool = False
     skew_window_s: float = 30.0
+    max_skew: float = 1e-3  # clocks of real devices differ by far less than 0.1 %
     min_speed_std_m_s: float = 1e-3
 
 
@@ -269,16 +270,18 @@ def xcorr(
     note = ''
     o_start = min(optitrack[j].start_s for j in used)
     span = max(optitrack[j].end_s for j in used) - o_start
-    if options.estimate_skew and span < 2 * MIN_SKEW_WINDOW_S:
+    # Windows of at least skew_window_s (shorter, down to MIN_SKEW_WINDOW_S, on short
+    # recordings), at least three of them and at most MAX_SKEW_WINDOWS.
+    n_windows = int(min(max(span // options.skew_window_s, 3), MAX_SKEW_WINDOWS))
+    n_windows = int(min(n_windows, span // MIN_SKEW_WINDOW_S))
+    if options.estimate_skew and n_windows < 3:
         note = (
-            f'clock skew not estimated: the overlap ({span:.1f} s) is shorter than two windows '
+            f'clock skew not estimated: the overlap ({span:.1f} s) is shorter than three windows '
             f'of {MIN_SKEW_WINDOW_S:g} s'
         )
     elif options.estimate_skew:
-        # Offsets of consecutive windows (each at least skew_window_s, at most MAX_SKEW_WINDOWS
-        # of them), each found on its own (coarse peak, then refinement), so a drift of any
+        # Each window finds its own offset (coarse peak, then refinement), so a drift of any
         # size is followed; a line through them, refitted without outliers, gives the skew.
-        n_windows = int(np.clip(span // options.skew_window_s, 2, MAX_SKEW_WINDOWS))
         edges = o_start + span * np.arange(n_windows + 1) / n_windows
         centres, offsets = [], []
         for a, b in itertools.pairwise(edges):
@@ -289,7 +292,14 @@ def xcorr(
             offsets.append(refine(local[0], (a, b), half_steps=1))
         fit = _robust_line(np.asarray(centres) - ref, np.asarray(offsets))
         if fit is None:
-            note = 'clock skew not estimated: fewer than two windows had a usable offset'
+            note = 'clock skew not estimated: fewer than three windows had a usable offset'
+        elif abs(fit[0]) > options.max_skew:
+            note = (
+                f'clock skew not used: the windowed offsets give {fit[0] * 1e6:.0f} ppm, beyond '
+                f'the plausible {options.max_skew * 1e6:.0f} ppm (offsets '
+                f'{", ".join(f"{o * 1e3:.1f}" for o in offsets)} ms); the signals do not pin the '
+                'offset down window by window'
+            )
         else:
             skew, offset = fit
     if offset is None:  # no skew: one offset refined over the whole overlap
@@ -299,8 +309,8 @@ def xcorr(
 
 def _robust_line(x: FloatArray, y: FloatArray) -> tuple[float, float] | None:
     """(slope, intercept) of y over x, refitted without points more than 3 robust standard
-    deviations (at least 1 ms) off the first fit; None with fewer than two points."""
-    if x.shape[0] < 2:
+    deviations (at least 1 ms) off the first fit; None with fewer than three points."""
+    if x.shape[0] < 3:
         return None
     slope, intercept = np.polyfit(x, y, 1)
     residual = y - (slope * x + intercept)
