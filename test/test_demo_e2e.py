@@ -52,3 +52,10 @@ def test_demo_refuses_to_run_without_a_real_node(
     err = capsys.readouterr().err
     assert 'missing' in err and 'evaluator' in err
     assert not (tmp_path / 'x').exists()
+
+
+def test_demo_rejects_an_impossible_domain(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert main(['demo', '--domain-id', '500', '--out', str(tmp_path / 'x')]) == 1
+    assert 'outside 0..101' in capsys.readouterr().err

@@ -10,9 +10,10 @@ drivers streaming → arm_kinematics calibrates over 2 s of it (``calibrate_on_s
 and the evaluator writes its results folder; a summary table goes to stdout, with dropped samples
 per stream and the process's memory growth (for long runs, e.g. ``--duration 1800``).
 
-DDS: the demo uses ROS_DOMAIN_ID as set (so ``ros2 topic echo`` or rviz on this machine can
-watch it) and stays on localhost unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise; give two
-demos running at once different domain ids.
+DDS: the demo runs on ``--domain-id``, else ROS_DOMAIN_ID, else a domain derived from its
+process id (printed, so ``ros2 topic echo`` or rviz can join), stays on localhost unless
+ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise, and stops if another system publishes the same
+topics in its domain (their poses would mix into the evaluation).
 
 Rates: IMUs at 100 Hz and OptiTrack at 120 Hz by default (``--imu-rate`` up to 400): a 30-s demo
 then needs well under a minute of wall time on a 2-core machine.
@@ -73,6 +74,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=('none', 'xcorr', 'paper'),
         default='xcorr',
         help='evaluator time alignment (default xcorr: also reports the pipeline latency)',
+    )
+    parser.add_argument(
+        '--domain-id',
+        type=int,
+        default=None,
+        help='DDS domain (default: ROS_DOMAIN_ID if set, else one derived from the process id, '
+        'so that concurrent demos never mix)',
     )
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
 
@@ -173,6 +181,7 @@ class Demo:
 
         a = self.args
         wall_start = time.monotonic()
+        domain_id = _domain_id(a.domain_id)
         session_config = SessionConfig(
             duration_s=a.duration + 5.0,  # motion continues past the end while we stop
             seed=a.seed,
@@ -190,7 +199,8 @@ class Demo:
             f'127.0.0.1:{rig.motive.command_port} at {a.optitrack_rate:g} Hz'
         )
         context = rclpy.Context()
-        rclpy.init(context=context)
+        rclpy.init(context=context, domain_id=domain_id)
+        self.log(f'DDS domain {domain_id} (watch with ROS_DOMAIN_ID={domain_id} ros2 topic list)')
         # One light, event-driven executor for every node (the wait-set executors cost too much
         # Python per message at ~1500 messages/s). arm_kinematics therefore calibrates through
         # its calibrate_on_start parameter: a blocking ~/calibrate call would stall the thread
@@ -221,6 +231,7 @@ class Demo:
             for spin in spins:
                 spin.start()
             self._wait_for_streams(received)
+            self._check_alone(monitor)
             self._wait_calibrated(counts)
             rig.clock.start()  # the motion (and its 3-s N-pose) starts now
             served_at_start = rig.emitted_samples()
@@ -359,6 +370,17 @@ class Demo:
         node.create_subscription(DiagnosticArray, '/diagnostics', counts.on_diagnostics, 50)
         return node, counts
 
+    @staticmethod
+    def _check_alone(monitor: Any) -> None:
+        """Another system on the same DDS domain would mix its poses into the evaluation."""
+        for topic in ('/optitrack/rigid_bodies/wrist/pose', '/upper_arm/imu/data'):
+            publishers = monitor.count_publishers(topic)
+            if publishers > 1:
+                raise DemoError(
+                    f'{publishers} publishers on {topic}: another system runs on this DDS '
+                    'domain; give the demo its own with --domain-id or ROS_DOMAIN_ID'
+                )
+
     def _wait_for_streams(self, received: Callable[[], dict[str, int]]) -> None:
         wanted = [f'/{s}/imu/data' for s in SEGMENTS] + [
             f'/optitrack/rigid_bodies/{j}/pose' for j in JOINTS
@@ -450,6 +472,20 @@ class Demo:
             with contextlib.suppress(Exception):
                 node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _domain_id(requested: int | None) -> int:
+    if requested is not None:
+        if not 0 <= requested <= 101:
+            raise DemoError(f'--domain-id {requested} is outside 0..101')
+        return requested
+    env = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if env:
+        try:
+            return int(env)
+        except ValueError:
+            raise DemoError(f'ROS_DOMAIN_ID={env!r} is not an integer') from None
+    return 1 + os.getpid() % 100
 
 
 def _clock_filter_resets(drivers: dict[str, Any]) -> dict[str, int]:
