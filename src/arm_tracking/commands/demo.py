@@ -231,8 +231,8 @@ class Demo:
             for spin in spins:
                 spin.start()
             self._wait_for_streams(received)
-            self._check_alone(monitor)
             self._wait_calibrated(counts)
+            self._check_alone(monitor)  # after seconds of discovery, not at the first sample
             rig.clock.start()  # the motion (and its 3-s N-pose) starts now
             served_at_start = rig.emitted_samples()
             valid_at_start = dict(rig.motive_source.valid_frames)
@@ -264,6 +264,13 @@ class Demo:
             seen_start=counts_at_start,
             seen_end=counts_end,
         )
+        foreign = [(t, s, r) for t, s, r in drops if r > s * 1.01 + 10]
+        if foreign:
+            raise DemoError(
+                f'more messages received than the simulated devices sent ({foreign[0][0]}: '
+                f'{foreign[0][2]} of {foreign[0][1]}): another system published on DDS domain '
+                f'{domain_id} and the results in {a.out} mix both; rerun with another --domain-id'
+            )
         return _summary(
             metrics=results,
             truth=truth,
