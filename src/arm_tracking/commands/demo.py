@@ -233,7 +233,12 @@ class Demo:
             self._wait_for_streams(received)
             self._wait_calibrated(counts)
             self._check_alone(monitor)  # after seconds of discovery, not at the first sample
+            # The evaluator joins now, so nothing from before the calibration is scored.
+            evaluator = self._create_evaluator(context)
+            nodes.append(evaluator)
+            main_executor.add_node(evaluator)
             rig.clock.start()  # the motion (and its 3-s N-pose) starts now
+            self.log('evaluator started; the session begins (3-s N-pose, then arm motion)')
             served_at_start = rig.emitted_samples()
             valid_at_start = dict(rig.motive_source.valid_frames)
             counts_at_start = received()
@@ -248,7 +253,6 @@ class Demo:
             # Stop every thread first: the evaluation and its plots then have the CPU (and the
             # GIL) to themselves; the evaluator keeps its buffered data.
             self._stop_system(executors, nodes, spins, rig)
-            evaluator = next(n for n in nodes if n.get_name() == 'evaluator')
             self.log('evaluating (results folder and plots) ...')
             results = self._save(evaluator)
             self.log(f'results written to {results["_path"]}')
@@ -342,21 +346,28 @@ class Demo:
                     ),
                 )
             )
-            nodes.append(
-                c['evaluator'](
-                    context=context,
-                    parameter_overrides=params(
-                        output_dir=str(a.out),
-                        save_on_shutdown=False,
-                        temporal_method=a.temporal,
-                    ),
-                )
-            )
         except Exception as exc:
             for node in nodes:
                 _close(node)
             raise DemoError(f'a node failed to start: {exc}') from exc
         return nodes
+
+    def _create_evaluator(self, context: Any) -> Any:
+        from rclpy.parameter import Parameter
+
+        a = self.args
+        overrides = {
+            'output_dir': str(a.out),
+            'save_on_shutdown': False,
+            'temporal_method': a.temporal,
+        }
+        try:
+            return self.classes['evaluator'](
+                context=context,
+                parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
+            )
+        except Exception as exc:
+            raise DemoError(f'the evaluator failed to start: {exc}') from exc
 
     def _monitor(self, context: Any) -> tuple[Any, StreamCounts]:
         from diagnostic_msgs.msg import DiagnosticArray
