@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
-import resource
 import socket
 import struct
 import sys
@@ -30,6 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
+from _cpu import cpu_over  # bench/ is sys.path[0] when run as a script
 from arm_tracking.natnet import (
     FrameOfData,
     LabeledMarker,
@@ -185,17 +185,6 @@ def _serve(command_port: int, data_port: int, stop: mp.synchronize.Event) -> Non
         stop.wait()
 
 
-def _cpu_s() -> float:
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
-
-
-def _measure(seconds: float) -> tuple[float, float]:
-    cpu0, t0 = _cpu_s(), time.monotonic()
-    time.sleep(seconds)
-    return _cpu_s() - cpu0, time.monotonic() - t0
-
-
 def bench_cpu(seconds: float) -> None:
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
@@ -223,7 +212,7 @@ def bench_cpu(seconds: float) -> None:
         spinner.start()
         time.sleep(3.0)  # handshake, model definitions, clock sync
         frames0 = node._client.stats.frames
-        cpu, wall = _measure(seconds)
+        cpu, wall = cpu_over(seconds)
         frames = node._client.stats.frames - frames0
         drops = node._client.stats.dropped_frames
         node.close()
@@ -254,7 +243,7 @@ def bench_cpu(seconds: float) -> None:
 
         receiver = threading.Thread(target=receive, daemon=True)
         receiver.start()
-        base_cpu, base_wall = _measure(seconds)
+        base_cpu, base_wall = cpu_over(seconds)
         done.set()
         receiver.join()
         sock.close()

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
-import resource
 import sys
 import threading
 import time
@@ -29,6 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src'))
 
+from _cpu import cpu_over  # bench/ is sys.path[0] when run as a script
 from arm_tracking.imu.xbus_imu import XbusImu
 from arm_tracking.imu.xbus_reader import XbusReader
 
@@ -138,17 +138,6 @@ def _serve(queue: mp.Queue, stop: mp.synchronize.Event) -> None:
     rclpy.try_shutdown()
 
 
-def _cpu_s() -> float:
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
-
-
-def _measure(seconds: float) -> tuple[float, float]:
-    cpu0, t0 = _cpu_s(), time.monotonic()
-    time.sleep(seconds)
-    return _cpu_s() - cpu0, time.monotonic() - t0
-
-
 def bench_cpu(seconds: float) -> None:
     import rclpy
     import serial
@@ -173,7 +162,7 @@ def bench_cpu(seconds: float) -> None:
         spinner.start()
         time.sleep(3.0)  # configuration, clock filter warm-up
         samples0 = node.link.samples
-        cpu, wall = _measure(seconds)
+        cpu, wall = cpu_over(seconds)
         samples = node.link.samples - samples0
         stats = node.link.stats()
         node.close()
@@ -194,7 +183,7 @@ def bench_cpu(seconds: float) -> None:
         reader.start()
         time.sleep(1.0)
         bytes0 = received[0]
-        base_cpu, base_wall = _measure(seconds)
+        base_cpu, base_wall = cpu_over(seconds)
         base_bytes = received[0] - bytes0
         done.set()
         reader.join()
