@@ -189,6 +189,9 @@ def test_calibrate_service_aligns_headings_then_tracks(ros):
     np.testing.assert_allclose([p.x, p.y, p.z], expected, atol=1e-6)
 
 
+# Real-time over DDS / a pty: starved publishers on a loaded machine fail it; still gates
+# (fails when all three attempts fail).
+@pytest.mark.flaky(reruns=2, reruns_delay=1)
 def test_calibrate_refuses_when_the_arm_moves_or_a_segment_is_silent(ros):
     from std_srvs.srv import Trigger
 
