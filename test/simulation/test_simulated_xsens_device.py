@@ -49,7 +49,7 @@ def link():
 
 # Real-time over DDS / a pty: starved publishers on a loaded machine fail it; still gates
 # (fails when all three attempts fail).
-@pytest.mark.flaky(reruns=2, reruns_delay=1)
+@pytest.mark.flaky(reruns=3, reruns_delay=1)
 def test_power_up_sends_wakeup_then_measures_with_stored_configuration(link):
     device, port, reader, _ = link
     deadline = time.monotonic() + 2.0
