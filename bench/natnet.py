@@ -187,9 +187,9 @@ def _serve(command_port: int, data_port: int, stop: mp.synchronize.Event) -> Non
 
 def bench_cpu(seconds: float) -> None:
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from arm_tracking.nodes._runtime import make_executor
     from arm_tracking.nodes.natnet_bridge import NatNetBridgeNode
     from arm_tracking.simulation.motive_server import DEFAULT_MULTICAST_GROUP, _free_udp_port
 
@@ -206,7 +206,7 @@ def bench_cpu(seconds: float) -> None:
             Parameter('data_port', value=data_port),
         ]
         node = NatNetBridgeNode(parameter_overrides=params)
-        executor = MultiThreadedExecutor(num_threads=2)
+        executor = make_executor()  # what run_node uses
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()

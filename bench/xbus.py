@@ -141,9 +141,9 @@ def _serve(queue: mp.Queue, stop: mp.synchronize.Event) -> None:
 def bench_cpu(seconds: float) -> None:
     import rclpy
     import serial
-    from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from arm_tracking.nodes._runtime import make_executor
     from arm_tracking.nodes.imu_driver import ImuDriverNode
 
     ctx = mp.get_context('spawn')
@@ -156,7 +156,7 @@ def bench_cpu(seconds: float) -> None:
         rclpy.init()
         params = [Parameter('port', value=port), Parameter('baud', value=921600)]
         node = ImuDriverNode(namespace='upper_arm', parameter_overrides=params)
-        executor = MultiThreadedExecutor(num_threads=2)
+        executor = make_executor()  # what run_node uses
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()

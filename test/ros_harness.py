@@ -10,9 +10,10 @@ from typing import Any
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+
+from arm_tracking.nodes._runtime import make_executor
 
 
 class Collector:
@@ -58,7 +59,7 @@ class RosHarness:
     def __init__(self) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        self.executor = make_executor(self.context)  # the node executables' executor
         self.nodes: list[Node] = []
         self._probe: Node | None = None
         self._thread = threading.Thread(target=self._spin, daemon=True)

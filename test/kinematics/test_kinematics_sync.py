@@ -142,3 +142,13 @@ def test_sync_invariants_on_random_streams(events, tolerance_ns):
     buffered = sum(len(b) for b in sync._buffers.values())
     # Every accepted sample is either used, skipped or still waiting in a buffer.
     assert accepted == len(used) + c.skipped_total + buffered
+
+
+def test_a_repeated_stamp_after_its_set_was_emitted_is_out_of_order():
+    # Found by hypothesis: the buffers are empty after a set, so the repeat must be caught by
+    # the stamp remembered per segment, not by the buffer.
+    sync = SampleSynchronizer(SEGMENTS, 0)
+    events = [(s, 0) for s in SEGMENTS] * 2
+    sets = feed(sync, events)
+    assert len(sets) == 1
+    assert sync.counters.out_of_order == dict.fromkeys(SEGMENTS, 1)

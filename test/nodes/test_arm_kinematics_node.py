@@ -189,10 +189,6 @@ def test_calibrate_service_aligns_headings_then_tracks(ros):
     np.testing.assert_allclose([p.x, p.y, p.z], expected, atol=1e-6)
 
 
-# Known flaky (see the stop note): in fresh-clone CI runs the test publisher delivered only ~11
-# sample sets/s, so the window never filled and the 'moved' refusal was not reached. Runs and
-# reports XPASS/XFAIL; the refusal itself is gated by test/kinematics (CalibrationError).
-@pytest.mark.xfail(strict=False, reason='starved test publisher in CI; root cause open')
 def test_calibrate_refuses_when_the_arm_moves_or_a_segment_is_silent(ros):
     from std_srvs.srv import Trigger
 

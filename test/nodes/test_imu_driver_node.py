@@ -64,12 +64,6 @@ def wait_until(predicate, timeout_s: float, what: str) -> None:
         time.sleep(0.02)
 
 
-# Timing-sensitive over a real pty: in fresh-clone CI runs on an idle machine these failed all
-# of their reruns (stamp offset to emission, one intact frame lost); open in issue 4. They run
-# and report XPASS/XFAIL rather than gating until the root cause is found.
-TIMING_FLAKY = pytest.mark.xfail(strict=False, reason='pty timing on an idle machine; issue 4')
-
-
 def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
@@ -79,7 +73,6 @@ def test_default_frame_id_comes_from_the_namespace():
     assert default_frame_id('/') == 'imu'
 
 
-@TIMING_FLAKY
 def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
     sim = SimulatedXsens(source, baud=115200)
     sim.start()
@@ -119,9 +112,6 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
     assert abs(np.median(stamps - emission)) < 0.05
 
 
-# Failed all four attempts in a fresh-clone CI run on an idle machine (connects stayed 1): the
-# unplug/replug race is open in issue 4. Runs and reports XPASS/XFAIL rather than gating.
-@pytest.mark.xfail(strict=False, reason='unplug/replug race on an idle machine; issue 4')
 def test_unplug_reports_error_and_replug_reconfigures(ros):
     sim = SimulatedXsens(source, baud=921600)
     sim.start()
@@ -151,7 +141,6 @@ def test_unplug_reports_error_and_replug_reconfigures(ros):
     assert stamps == sorted(stamps)
 
 
-@TIMING_FLAKY
 def test_one_percent_corruption_loses_only_corrupted_frames(ros):
     sim = SimulatedXsens(source, baud=921600, corruption_rate=0.01, seed=11)
     sim.start()

@@ -47,18 +47,22 @@ def link():
     device.stop()
 
 
-# Real-time over DDS / a pty: starved publishers on a loaded machine fail it; still gates
-# (fails when all three attempts fail).
-@pytest.mark.flaky(reruns=3, reruns_delay=1)
 def test_power_up_sends_wakeup_then_measures_with_stored_configuration(link):
     device, port, reader, _ = link
+    # The WakeUp of start() went out before pyserial opened (and so flushed) the port; a Reset
+    # is the same power-up with the port already open.
+    port.write(cmd(Mid.RESET))
     deadline = time.monotonic() + 2.0
     messages = []
     while time.monotonic() < deadline and sum(m.data is not None for m in messages) < 10:
         messages += reader.feed(port.read(max(1, port.in_waiting)))
-    assert messages[0].mid == Mid.WAKE_UP
-    data = [m.data for m in messages if m.data is not None]
+    mids = [m.mid for m in messages]
+    assert Mid.RESET_ACK in mids
+    after_reset = messages[mids.index(Mid.RESET_ACK) + 1 :]
+    assert after_reset[0].mid == Mid.WAKE_UP
+    data = [m.data for m in after_reset if m.data is not None]
     assert len(data) >= 10 and 'quaternion_xyzw' in data[0]
+    assert data[0]['packet_counter'] == 0  # a fresh power-up
     assert device.mode == 'measurement'
 
 

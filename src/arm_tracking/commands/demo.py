@@ -202,9 +202,8 @@ class Demo:
         rclpy.init(context=context, domain_id=domain_id)
         self.log(f'DDS domain {domain_id} (watch with ROS_DOMAIN_ID={domain_id} ros2 topic list)')
         # One light, event-driven executor for every node (the wait-set executors cost too much
-        # Python per message at ~1500 messages/s). arm_kinematics therefore calibrates through
-        # its calibrate_on_start parameter: a blocking ~/calibrate call would stall the thread
-        # that delivers the very samples it waits for.
+        # Python per message at ~1500 messages/s). arm_kinematics calibrates through its
+        # calibrate_on_start parameter, as a user's launch file would.
         main_executor = _fast_executor(context)
         executors = [main_executor]
         nodes: list[Any] = []

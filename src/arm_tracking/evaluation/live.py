@@ -151,12 +151,16 @@ class LiveEvaluator:
                 ref = self._reference[j].array()
                 est = self._estimate[j].array()
                 since = self._published_until[j]
+            ref = ref[ref[:, 0] > since]
+            if ref.shape[0] == 0:
+                continue
+            ref = ref[np.argsort(ref[:, 0], kind='stable')]
+            t_imu = result.time_alignment.to_imu(ref[:, 0])
+            # Only the IMU samples around the new ones: the buffer may hold an hour.
+            est = est[est[:, 0] >= float(t_imu[0]) - self.config.gap_limit_s - 1.0]
             est_track = Track.cleaned(est[:, 0], est[:, 1:4], j)
             if len(est_track) < 2:
                 continue
-            ref = ref[ref[:, 0] > since]
-            ref = ref[np.argsort(ref[:, 0], kind='stable')]
-            t_imu = result.time_alignment.to_imu(ref[:, 0])
             ready = t_imu <= est_track.end_s
             ref, t_imu = ref[ready], t_imu[ready]
             if ref.shape[0] == 0:

@@ -62,6 +62,9 @@ class SampleSynchronizer:
         self.tolerance_ns = int(tolerance_ns)
         self._buffers: dict[str, deque[Sample]] = {s: deque() for s in self.segments}
         self._buffer_size = buffer_size
+        # Newest stamp accepted per segment, kept after its sample left the buffer: a repeat of
+        # an already used stamp is out of order too.
+        self._newest_ns: dict[str, int] = {}
         self.counters = SyncCounters(
             skipped=dict.fromkeys(self.segments, 0), out_of_order=dict.fromkeys(self.segments, 0)
         )
@@ -71,9 +74,11 @@ class SampleSynchronizer:
         buf = self._buffers.get(segment)
         if buf is None:
             raise KeyError(f'unknown segment {segment!r}, expected one of {self.segments}')
-        if buf and sample.stamp_ns <= buf[-1].stamp_ns:
+        newest = self._newest_ns.get(segment)
+        if newest is not None and sample.stamp_ns <= newest:
             self.counters.out_of_order[segment] += 1
             return None
+        self._newest_ns[segment] = sample.stamp_ns
         buf.append(sample)
         if len(buf) > self._buffer_size:
             buf.popleft()
@@ -113,6 +118,7 @@ class SampleSynchronizer:
         return SampleSet(hi, chosen)
 
     def reset(self) -> None:
-        """Forget buffered samples (counters are kept)."""
+        """Forget buffered samples and stamps (counters are kept)."""
         for buf in self._buffers.values():
             buf.clear()
+        self._newest_ns.clear()

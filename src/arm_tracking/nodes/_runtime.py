@@ -7,9 +7,22 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from arm_tracking.nodes._params import ParameterError
+
+
+def make_executor(context: Any = None) -> SingleThreadedExecutor:
+    """The executor every node runs in.
+
+    Single-threaded on purpose: rclpy's MultiThreadedExecutor up to 9.x (Jazzy, Kilted)
+    re-queues callbacks that wait in its thread pool and busy-loops on them while holding the
+    GIL (ros2/rclpy#1452, fixed in rclpy 10.0.4). Measured here with six sensor-QoS topics at
+    100/50 Hz it delivered 10-15 % of the messages; this executor delivered all of them. So
+    nothing in a node may block a callback: serial and UDP input, refits and saving run on the
+    nodes' own threads, and services that have to wait are coroutines.
+    """
+    return SingleThreadedExecutor(context=context)
 
 
 def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None) -> int:
@@ -24,7 +37,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
         print(f'[ERROR] invalid parameter: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = MultiThreadedExecutor(num_threads=2)
+    executor = make_executor()
     executor.add_node(node)
     try:
         executor.spin()

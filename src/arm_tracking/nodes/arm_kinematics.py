@@ -25,9 +25,10 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.task import Future
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import ColorRGBA
 from std_srvs.srv import Trigger
@@ -134,21 +135,19 @@ class ArmKinematicsNode(Node):
 
         self._lock = threading.Lock()
         self._recorder: NposeRecorder | None = None
-        self._recorder_done = threading.Event()
+        self._recording_finished: Future[bool] | None = None  # what a ~/calibrate call awaits
         self._retry_calibration = bool(p['calibrate_on_start'])
         self._last_result = (False, 'not calibrated (mounting rotations only)')
         self._invalid = dict.fromkeys(self._segments, 0)
         self._received = dict.fromkeys(self._segments, 0)
         self._processing_s: deque[float] = deque(maxlen=2000)
 
-        samples_group = MutuallyExclusiveCallbackGroup()
         for segment in self._segments:
             self.create_subscription(
                 Imu,
                 f'/{segment}/imu/data',
                 lambda msg, s=segment: self._on_imu(s, msg),
                 qos_profile_sensor_data,
-                callback_group=samples_group,
             )
         # tf2_ros where importable; else the same TFMessage stream on /tf with tf2's QoS (the
         # PyPI wheels used here have no tf2_ros; see nodes/_tf.py).
@@ -158,6 +157,7 @@ class ArmKinematicsNode(Node):
             j: self.create_publisher(PoseStamped, f'/arm/{j}/pose', 10) for j in JOINTS
         }
         self._marker_pub = self.create_publisher(MarkerArray, '/arm/markers', 10)
+        # Its own group: the default one must stay free for the samples the call awaits.
         self.create_service(
             Trigger, '~/calibrate', self._on_calibrate, callback_group=ReentrantCallbackGroup()
         )
@@ -275,7 +275,6 @@ class ArmKinematicsNode(Node):
     def _start_recording(self) -> None:
         with self._lock:
             self._recorder = NposeRecorder(self._window_ns, self._mounting, self._max_rate)
-            self._recorder_done.clear()
 
     def _record(self, sample_set: SampleSet) -> None:
         with self._lock:
@@ -283,7 +282,7 @@ class ArmKinematicsNode(Node):
                 return
             recorder, self._recorder = self._recorder, None
         self._last_result = self._apply(recorder)
-        self._recorder_done.set()
+        self._finish_waiting(True)
         if self._retry_calibration and not self._last_result[0]:
             self.get_logger().warning(f'calibration on start: {self._last_result[1]}; retrying')
             self._start_recording()
@@ -299,7 +298,15 @@ class ArmKinematicsNode(Node):
         self.get_logger().info(message)
         return True, message
 
-    def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+    def _finish_waiting(self, window_complete: bool) -> None:
+        finished = self._recording_finished
+        if finished is not None and not finished.done():
+            finished.set_result(window_complete)
+
+    async def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        """Records the N-pose window, then answers. A coroutine: the executor keeps delivering
+        the samples it waits for (nodes/_runtime.py says why it is single-threaded)."""
+        del request
         with self._lock:
             busy = self._recorder is not None
         if busy:
@@ -309,9 +316,17 @@ class ArmKinematicsNode(Node):
             )
             return response
         received_before = dict(self._received)
+        finished: Future[bool] = Future(executor=self.executor)
+        self._recording_finished = finished
         self._start_recording()
         timeout_s = self._window_ns / 1e9 + self._calibration_timeout_s
-        if not self._recorder_done.wait(timeout_s):
+        timer = self.create_timer(timeout_s, lambda: self._finish_waiting(False))
+        try:
+            window_complete = await finished
+        finally:
+            self.destroy_timer(timer)
+            self._recording_finished = None
+        if not window_complete:
             with self._lock:
                 recorder, self._recorder = self._recorder, None
             during = {s: self._received[s] - received_before[s] for s in self._segments}

@@ -25,9 +25,10 @@ from pathlib import Path
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped, TransformStamped, Vector3Stamped
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from arm_tracking.evaluation import EvaluationConfig, EvaluationError
@@ -109,10 +110,17 @@ class EvaluatorNode(Node):
                 qos_profile_sensor_data,
             )
         self._tf = transform_broadcaster(self)
-        fit_group = MutuallyExclusiveCallbackGroup()
-        self.create_timer(p['refit_period_s'], self._refit, callback_group=fit_group)
+        # Refits (tens of ms to seconds) run on their own thread so that the single-threaded
+        # executor keeps taking samples (nodes/_runtime.py).
+        self._refit_period_s: float = p['refit_period_s']
+        self._stop = threading.Event()
+        self._refit_thread = threading.Thread(target=self._refit_loop, name='refit', daemon=True)
+        self._refit_thread.start()
         self.create_timer(p['publish_period_s'], self._publish_errors)
-        self.create_service(Trigger, '~/save', self._on_save)
+        # Its own group: the default one must stay free while the call awaits the save thread.
+        self.create_service(
+            Trigger, '~/save', self._on_save, callback_group=ReentrantCallbackGroup()
+        )
         self._diagnostics = Diagnostics(self, 'evaluator', p['diagnostics_period_s'])
         self._diagnostics.add('alignment', self._alignment_status)
         for j in self._joints:
@@ -166,6 +174,13 @@ class EvaluatorNode(Node):
         return float(sec - self._origin_sec) + nanosec * 1e-9
 
     # --- outputs ---------------------------------------------------------------------------
+
+    def _refit_loop(self) -> None:
+        while not self._stop.wait(self._refit_period_s):
+            try:
+                self._refit()
+            except Exception as exc:  # keep refitting; the next window may be fine
+                self.get_logger().error(f'refit failed: {exc!r}', throttle_duration_sec=10.0)
 
     def _refit(self) -> None:
         result = self._live.refit()
@@ -238,10 +253,22 @@ class EvaluatorNode(Node):
         with self._save_lock:
             return self._live.save(Path(out_dir))
 
-    def _on_save(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+    async def _on_save(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        """Saves on a worker thread (plots take seconds) while the executor keeps taking
+        samples; answers when the folder is written."""
         del request
+        done: Future[str] = Future(executor=self.executor)
+        done.add_done_callback(lambda _: None)  # wakes the executor when the thread finishes
+
+        def work() -> None:
+            try:
+                done.set_result(str(self.save(self._output_dir)))
+            except (EvaluationError, OSError) as exc:
+                done.set_exception(exc)
+
+        threading.Thread(target=work, name='save', daemon=True).start()
         try:
-            path = self.save(self._output_dir)
+            path = await done
         except (EvaluationError, OSError) as exc:
             response.success = False
             response.message = f'not saved: {exc}'
@@ -255,6 +282,8 @@ class EvaluatorNode(Node):
         if self._closed:
             return
         self._closed = True
+        self._stop.set()
+        self._refit_thread.join(timeout=30.0)
         if not self._save_on_shutdown:
             return
         try:
