@@ -11,14 +11,18 @@ RATE_HZ = 400.0
 WARM_UP_S = 5.0  # the filter needs a few seconds of samples before its line is sharp
 
 
-def simulated_arrivals(seconds: float, drift_ppm: float, seed: int):
+MIN_DELAY_S = 0.001  # the fastest a sample ever gets from the device to the host
+
+
+def simulated_arrivals(seconds: float, drift_ppm: float, seed: int, jitter_s: float = 0.002):
     """True sample times, device clock readings and host arrival times of a USB stream:
-    exponential jitter (std 2 ms) plus bursts where a 30 ms stall releases samples at once."""
+    exponential jitter (mean and std ``jitter_s``) on top of ``MIN_DELAY_S``, plus bursts where
+    a 30 ms stall releases samples at once."""
     rng = np.random.default_rng(seed)
     n = int(seconds * RATE_HZ)
     true_s = 1_000.0 + np.arange(n) / RATE_HZ
     device_s = 3.0 + (true_s - true_s[0]) * (1.0 + drift_ppm * 1e-6)
-    arrival_s = true_s + 0.001 + rng.exponential(0.002, n)
+    arrival_s = true_s + MIN_DELAY_S + rng.exponential(jitter_s, n)
     for stall in rng.uniform(true_s[0], true_s[-1], int(seconds)):
         held = (true_s >= stall) & (true_s < stall + 0.03)
         arrival_s[held] = np.maximum(arrival_s[held], stall + 0.03)
@@ -43,6 +47,19 @@ def test_jitter_and_bursts_removed_and_50ppm_drift_followed():
     assert abs(f.skew + 50e-6) < 5e-6  # host runs 50 ppm slower than the device clock
     assert f.resets == 0
     assert np.all(np.diff(stamps[settled]) > 0)
+
+
+def test_stamps_carry_the_minimum_delay_whatever_the_load():
+    # A loaded host delays samples more on average (jitter 10 ms, in order, so the mean line
+    # sits ~19 ms late) than an idle one (2 ms), but not at best: stamps stay near true time +
+    # the minimum delay in both cases.
+    for jitter_s, bias_limit_s in ((0.002, 0.2e-3), (0.010, 1.0e-3)):
+        true_s, device_s, arrival_s = simulated_arrivals(30.0, 20.0, seed=7, jitter_s=jitter_s)
+        f, stamps = run_filter(device_s, arrival_s)
+        settled = true_s >= true_s[0] + WARM_UP_S
+        bias = np.mean(stamps[settled] - true_s[settled]) - MIN_DELAY_S
+        assert abs(bias) < bias_limit_s, (jitter_s, bias)
+        assert f.excess_delay_s > jitter_s  # what the envelope removed
 
 
 def test_without_drift_estimate_the_drift_would_show():

@@ -109,7 +109,9 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
     stamps = np.array([stamp_ns(m) for m in msgs], float) * 1e-9
     assert np.std(stamps - device_t) < 1e-3
     emission = np.array([emitted[round(t, 4)].host_time_ns for t in device_t]) * 1e-9
-    assert abs(np.median(stamps - emission)) < 0.05
+    # stamps carry the minimum transport delay, not the mean (0.4 ms idle, ~0 under load
+    # where the simulated device itself writes late; the mean line sat 1.8-2 ms late idle)
+    assert abs(np.median(stamps - emission)) < 0.005
 
 
 def test_unplug_reports_error_and_replug_reconfigures(ros):

@@ -7,14 +7,21 @@ exponentially weighted least squares over the recent past (``time_constant_s``),
 jitter averages out (error ~ jitter / sqrt(samples in the window)) and slow drift is followed
 without lag (a line is fitted exactly). Late outliers (bursts, stalls) are excluded by a
 residual test against a running scale; a sustained run of outliers means the clocks stepped
-(device reset, reconnect) and the filter restarts. The stamp is the line at the sample's device
-time, i.e. the arrival time minus the mean transport delay: constant latency cannot be observed
-from arrivals alone and is left as a documented bias (add it with ``latency_s``).
+(device reset, reconnect) and the filter restarts.
+
+Stamps follow the lower envelope, not the mean: transport delay is one-sided (a sample never
+arrives before it was sent) and its mean grows with host load, while its minimum does not. So
+the stamp is the fitted line (its skew) moved down through the earliest-arriving sample of the
+last ``envelope_window_s``, i.e. arrival minus the *minimum* transport delay; the NatNet clock
+(:mod:`arm_tracking.natnet.clock`) uses the same minimum filter. That minimum delay itself
+cannot be observed from arrivals alone and is left as a documented bias (add it with
+``latency_s``).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from arm_tracking.imu.xbus_ids import SAMPLE_TIME_FINE_HZ, SAMPLE_TIME_FINE_WRAP
@@ -57,6 +64,7 @@ class ClockFilter:
     skew_prior_s2: float = 0.05  # ridge on the skew while the window is short
     latency_s: float = 0.0  # known constant transport delay subtracted from stamps
     max_gap_s: float = 5.0  # device time jumps larger than this restart the fit
+    envelope_window_s: float = 10.0  # of device time searched for the earliest arrival
 
     def __post_init__(self) -> None:
         self.resets = 0
@@ -73,6 +81,10 @@ class ClockFilter:
         self._var_r = 0.0
         self._last_x = 0.0
         self._reject_since: float | None = None
+        # Sliding-window minimum of (arrival - line) as a monotonic deque of (x, y, key), key
+        # = y - slope * x when inserted. Offset updates shift every residual alike, so the
+        # front stays the minimum; only slope updates (tiny once settled) could reorder.
+        self._envelope: deque[tuple[float, float, float]] = deque()
         self.resets += 1
 
     @property
@@ -122,7 +134,29 @@ class ClockFilter:
         self._cxx = (1.0 - alpha) * (self._cxx + alpha * dx * dx)
         self._cxy = (1.0 - alpha) * (self._cxy + alpha * dx * dy)
         self._last_x = x
+        self._add_to_envelope(x, y)
         return self._stamp(x)
 
+    def _add_to_envelope(self, x: float, y: float) -> None:
+        envelope = self._envelope
+        key = y - self._slope() * x
+        while envelope and envelope[-1][2] >= key:
+            envelope.pop()
+        envelope.append((x, y, key))
+        while envelope[0][0] < x - self.envelope_window_s:
+            envelope.popleft()
+
+    @property
+    def excess_delay_s(self) -> float:
+        """Mean minus minimum transport delay over the window (s): what the envelope removes."""
+        if not self._envelope:
+            return 0.0
+        x, y, _ = self._envelope[0]
+        return self._predict(x) - y
+
     def _stamp(self, x: float) -> int:
-        return self._y0_ns + round((x + self._predict(x) - self.latency_s) * 1e9)
+        line = self._predict(x)
+        if self._envelope:
+            x_min, y_min, _ = self._envelope[0]
+            line = y_min + self._slope() * (x - x_min)
+        return self._y0_ns + round((x + line - self.latency_s) * 1e9)

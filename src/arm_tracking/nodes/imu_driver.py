@@ -294,6 +294,8 @@ class ImuDriverNode(Node):
             'baud': info.baud,
             'clock_skew_ppm': f'{link.clock_filter.skew * 1e6:.1f}',
             'clock_outliers': link.clock_filter.rejected,
+            # mean minus minimum transport delay: host load; stamps carry only the minimum
+            'transport_excess_delay_ms': f'{link.clock_filter.excess_delay_s * 1e3:.2f}',
             **{f'published_{k}': v for k, v in self.published.items()},
             **stats,
         }
