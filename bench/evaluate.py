@@ -10,8 +10,7 @@ OptiTrack rigid bodies at 240 Hz; ``arm-tracking simulate``), then measures in o
 
 and prints (c)/(a) (goal <= 2.0) and (b)/(c) (goal >= 3). With ``--hours H`` (default 1) it
 also writes an H-hour session and reports the peak resident memory of ``arm-tracking evaluate``
-on it (goal <= 1 GB), measured with resource.getrusage in a wrapper process whose only child is
-the evaluation.
+on it (goal <= 1 GB): the sum over the command and the helpers it forks, sampled from /proc.
 
     .venv/bin/python bench/evaluate.py [--minutes 10] [--hours 1] [--repeat 3] [--storage sqlite3]
 """
@@ -87,23 +86,42 @@ def evaluate(bag: Path, out: Path) -> Timing:
     return time.perf_counter() - t, _children_cpu_s() - cpu
 
 
-_PEAK = """
-import resource, subprocess, sys
-subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
-print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
-"""
+def _tree_pss_kb(pid: int) -> int:
+    """Memory (KiB) of a process and all its descendants, from /proc: proportional set size,
+    so the pages a forked child still shares with its parent count once."""
+    total, stack = 0, [pid]
+    while stack:
+        p = stack.pop()
+        try:
+            rollup = Path(f'/proc/{p}/smaps_rollup').read_text()
+            total += int(next(x for x in rollup.splitlines() if x.startswith('Pss:')).split()[1])
+            for task in Path(f'/proc/{p}/task').iterdir():
+                stack += [int(c) for c in (task / 'children').read_text().split()]
+        except (OSError, StopIteration, ValueError):
+            continue  # the process ended meanwhile
+    return total
 
 
-def peak_memory_mb(bag: Path, out: Path) -> float:
-    """Peak RSS (MB) of ``arm-tracking evaluate`` alone: a wrapper whose only child it is."""
-    done = subprocess.run(
-        [sys.executable, '-c', _PEAK, *CLI, 'evaluate', str(bag), '--out', str(out), '--quiet'],
-        check=True,
-        capture_output=True,
-        text=True,
+def peak_memory_mb(bag: Path, out: Path) -> tuple[float, float]:
+    """Peak memory (MB) of ``arm-tracking evaluate``: (the whole process tree, its forked
+    readers and plotter included, sampled every 10 ms; the largest single process's resident
+    size, from getrusage)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    process = subprocess.Popen(
+        [*CLI, 'evaluate', str(bag), '--out', str(out), '--quiet'],
+        stdout=subprocess.DEVNULL,
         cwd=ROOT,
     )
-    return int(done.stdout.strip().splitlines()[-1]) / 1024.0  # ru_maxrss is in KiB on Linux
+    peak_kb = 0
+    while process.poll() is None:
+        peak_kb = max(peak_kb, _tree_pss_kb(process.pid))
+        time.sleep(0.01)
+    if process.returncode != 0:
+        raise subprocess.CalledProcessError(process.returncode, process.args)
+    single_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    if single_kb <= before:
+        single_kb = peak_kb  # an earlier child was larger: getrusage cannot tell
+    return peak_kb / 1024.0, single_kb / 1024.0  # KiB on Linux
 
 
 def main() -> int:
@@ -155,10 +173,10 @@ def main() -> int:
         long_bag = work / f'session_{args.hours:g}h_{args.storage}'
         if not long_bag.exists():
             simulate(long_bag, args.hours * 3600.0, args.storage)
-        peak = peak_memory_mb(long_bag, work / 'results_long')
+        tree, single = peak_memory_mb(long_bag, work / 'results_long')
         print(
-            f'{args.hours:g}-hour session: peak memory of arm-tracking evaluate {peak:.0f} MB '
-            f'(goal <= 1024 MB)'
+            f'{args.hours:g}-hour session: peak memory of arm-tracking evaluate {tree:.0f} MB, '
+            f'all its processes together (goal <= 1024 MB); largest single process {single:.0f} MB'
         )
     print(f'bags and results in {work}')
     return 0

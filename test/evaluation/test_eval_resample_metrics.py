@@ -159,3 +159,20 @@ def test_vectorised_text_matches_printf_formatting():
     assert len(mismatched) <= n // 1000
     assert text.startswith(printf % (t[0], names[j[0]], 0.0, 12.5))
     assert '\n' + printf % (t[1], names[j[1]], -3.25, 99.999999999) in text
+
+
+def test_parabolic_minimum_is_exact_on_a_parabola_and_falls_back_elsewhere():
+    from arm_tracking.evaluation.temporal import parabolic_minimum
+
+    calls = []
+
+    def parabola(x):
+        calls.append(x)
+        return (x - 0.0123) ** 2 + 5.0
+
+    assert parabolic_minimum(parabola, 0.0, 0.05, 1e-7) == pytest.approx(0.0123, abs=1e-7)
+    assert len(calls) <= 7  # golden section needs ~28 for 1e-7 of 0.05
+    # not a parabola (a |x| kink): still converges, through golden section if need be
+    assert parabolic_minimum(lambda x: abs(x - 0.031), 0.0, 0.05, 1e-7) == pytest.approx(
+        0.031, abs=1e-6
+    )

@@ -62,6 +62,20 @@ def list_topics(path: Path) -> dict[str, str]:
         return {c.topic: c.msgtype for c in reader.connections}
 
 
+def topic_message_counts(path: Path) -> dict[str, int]:
+    """Messages per topic, from the bag's metadata (no message is read)."""
+    from rosbags.rosbag2 import Reader
+
+    plain = _plain_sqlite_bag(Path(path))
+    if plain is not None:
+        return {t: n for t, (_, n) in plain[1].items()}
+    with _open_reader(Path(path), Reader) as reader:
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + int(c.msgcount)
+        return counts
+
+
 @contextmanager
 def _open_reader(path: Path, reader_cls: Any) -> Iterator[Any]:
     if not path.exists():

@@ -8,11 +8,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from arm_tracking.bagio import (
+    IMU,
     POSE_STAMPED,
     BagError,
     ImuSeries,
@@ -20,7 +22,7 @@ from arm_tracking.bagio import (
     list_topics,
     read_bag,
 )
-from arm_tracking.bagio.bag import Progress
+from arm_tracking.bagio.bag import Progress, topic_message_counts
 from arm_tracking.bagio.series import Series
 from arm_tracking.evaluation.config import EvaluationConfig
 from arm_tracking.evaluation.errors import EvaluationError
@@ -85,10 +87,9 @@ def load_inputs(
             'linear_acceleration_m_s2',
             f'{POSE_STAMPED}:orientation_xyzw',
         )
-        references = [t for t in dict.fromkeys(needed) if t in set(_reference_topics(config))]
-        own = [t for t in dict.fromkeys(needed) if t not in references]
-        if parallel and references and own:
-            series = _read_in_two_processes(bag, own, references, skip, progress)
+        wanted = list(dict.fromkeys(needed))
+        if parallel and len(wanted) > 1:
+            series = _read_in_two_processes(bag, wanted, skip, progress)
         else:
             series = read_bag(bag, needed, progress=progress, skip_fields=skip)
     except BagError as exc:
@@ -142,36 +143,70 @@ def _reference_topics(config: EvaluationConfig) -> list[str]:
     ]
 
 
+# Decoding cost per message relative to a PoseStamped (an Imu carries three covariances).
+_READ_COST = {IMU: 1.3}
+
+
+def _split_by_cost(bag: Path, topics: list[str]) -> tuple[list[str], list[str]]:
+    """Two groups of about equal reading cost (largest first onto the lighter group)."""
+    counts = topic_message_counts(bag)
+    types = list_topics(bag)
+    cost = {t: counts.get(t, 0) * _READ_COST.get(types.get(t, ''), 1.0) for t in topics}
+    groups: tuple[list[str], list[str]] = ([], [])
+    loads = [0.0, 0.0]
+    for t in sorted(topics, key=lambda t: -cost[t]):
+        k = int(loads[1] < loads[0])
+        groups[k].append(t)
+        loads[k] += cost[t]
+    return groups
+
+
+def _pack(series: Series) -> tuple[str, dict[str, Any]]:
+    """A series as plain arrays for the pipe; skipped fields (zero-stride NaN placeholders) go
+    as their shape only, since they would pickle in full."""
+    fields: dict[str, Any] = {}
+    for name, value in vars(series).items():
+        if isinstance(value, np.ndarray) and value.ndim == 2 and value.strides[0] == 0:
+            fields[name] = ('placeholder', value.shape)
+        else:
+            fields[name] = value
+    return type(series).__name__, fields
+
+
+def _unpack(kind: str, fields: dict[str, Any]) -> Series:
+    restored: dict[str, Any] = {
+        name: np.broadcast_to(np.float64(np.nan), value[1])
+        if isinstance(value, tuple) and value and value[0] == 'placeholder'
+        else value
+        for name, value in fields.items()
+    }
+    if kind == 'ImuSeries':
+        return ImuSeries(**restored)
+    return PoseSeries(**restored)
+
+
 def _read_in_two_processes(
     bag: Path,
-    own: list[str],
-    other: list[str],
+    topics: list[str],
     skip: tuple[str, ...],
     progress: Progress | None,
 ) -> dict[str, Series]:
-    """``read_bag`` of ``own`` here and of ``other`` (pose topics) in a forked child, at once:
-    sqlite hands each process only its rows, so two cores share the decoding work."""
+    """``read_bag`` of half the reading work here and of the other half in a forked child, at
+    once: sqlite hands each process only its rows, so two cores share the decoding."""
     import multiprocessing
 
     if 'fork' not in multiprocessing.get_all_start_methods():
-        return read_bag(bag, own + other, progress=progress, skip_fields=skip)
+        return read_bag(bag, topics, progress=progress, skip_fields=skip)
+    own, other = _split_by_cost(bag, topics)
+    if not other:
+        return read_bag(bag, own, progress=progress, skip_fields=skip)
     context = multiprocessing.get_context('fork')
     receive, send = context.Pipe(duplex=False)
 
     def child() -> None:
         try:
-            poses = read_bag(bag, other, skip_fields=skip)
-            # plain arrays only: the NaN placeholders of skipped fields would pickle in full
-            send.send(
-                (
-                    'ok',
-                    {
-                        t: (s.stamp_ns, s.frame_id, s.position_m)
-                        for t, s in poses.items()
-                        if isinstance(s, PoseSeries)
-                    },
-                )
-            )
+            read = read_bag(bag, other, skip_fields=skip)
+            send.send(('ok', {t: _pack(s) for t, s in read.items()}))
         except Exception as exc:  # reported to the parent, which raises it
             send.send(('error', str(exc)))
         finally:
@@ -188,9 +223,8 @@ def _read_in_two_processes(
         receive.close()
     if status != 'ok':
         raise BagError(str(payload))
-    for topic, (stamp_ns, frame_id, position_m) in payload.items():
-        placeholder = np.broadcast_to(np.float64(np.nan), (stamp_ns.shape[0], 4))
-        series[topic] = PoseSeries(stamp_ns, frame_id, position_m, placeholder)
+    for topic, (kind, fields) in payload.items():
+        series[topic] = _unpack(kind, fields)
     return series
 
 

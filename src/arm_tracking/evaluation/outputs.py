@@ -115,14 +115,19 @@ def _decimate(n: int) -> slice:
 
 def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     """One x/y/z error-over-time figure per joint (the paper's Fig. 4) and a 3-D overlay."""
-    import matplotlib
+    # Figures without pyplot (its import alone is ~0.4 s, and no GUI state is wanted here).
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    def figure(**kwargs: Any) -> Figure:
+        fig = Figure(**kwargs)
+        FigureCanvasAgg(fig)
+        return fig
 
     t0 = min((float(r.t_s[0]) for r in result.joints.values() if r.t_s.shape[0]), default=0.0)
     for joint, r in result.joints.items():
-        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 6.5))
+        fig = figure(figsize=(9, 6.5))
+        axes = fig.subplots(3, 1, sharex=True)
         fig.subplots_adjust(left=0.09, right=0.98, top=0.93, bottom=0.08, hspace=0.12)
         s = _decimate(r.t_s.shape[0])
         e = (r.estimate_m[s] - r.reference_m[s]) * 1000.0
@@ -150,9 +155,8 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
         )
         name = f'error_{joint}.png'
         fig.savefig(out_dir / name, dpi=80)
-        plt.close(fig)
 
-    fig = plt.figure(figsize=(8, 7))
+    fig = figure(figsize=(8, 7))
     ax = fig.add_subplot(projection='3d')
     for k, (joint, r) in enumerate(result.joints.items()):
         s = _decimate(r.t_s.shape[0] * 3)
@@ -171,7 +175,6 @@ def write_plots(result: EvaluationResult, out_dir: Path) -> list[str]:
     ax.set_title('joint trajectories in the OptiTrack frame')
     ax.legend(fontsize=8)
     fig.savefig(out_dir / 'trajectories_3d.png', dpi=80)
-    plt.close(fig)
     return figure_names(result)
 
 

@@ -135,6 +135,46 @@ def golden_section_minimum(
     return 0.5 * (a + b)
 
 
+def parabolic_minimum(
+    f: Callable[[float], float],
+    lo: float,
+    hi: float,
+    tolerance: float,
+    max_evaluations: int = 60,
+) -> float:
+    """Minimum of a unimodal function on [lo, hi], to within ``tolerance``.
+
+    Successive parabolic interpolation: the next point is the vertex of the parabola through
+    the best point and its two neighbours. Where that parabola is not convex or its vertex
+    falls outside the bracket, a golden-section step is taken instead; once the vertex is
+    within ``tolerance`` of the best point, the points at +-tolerance close the bracket. Near a
+    smooth minimum this needs about six evaluations where golden section needs ~15 (1e-5 of a
+    10 ms bracket); a kink or a flat stretch only costs golden steps.
+    """
+    points = {x: f(x) for x in (lo, 0.5 * (lo + hi), hi)}
+    while len(points) < max_evaluations:
+        xs = sorted(points)
+        i = min(range(len(xs)), key=lambda k: points[xs[k]])
+        a, b, c = xs[max(i - 1, 0)], xs[i], xs[min(i + 1, len(xs) - 1)]
+        if c - a <= 2.0 * tolerance * (1.0 + 1e-9):
+            return b
+        fa, fb, fc = points[a], points[b], points[c]
+        denominator = (b - a) * (fb - fc) - (b - c) * (fb - fa)
+        vertex = float('nan')
+        if denominator < 0:  # convex through the three points
+            numerator = (b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)
+            vertex = b - 0.5 * numerator / denominator
+        if abs(vertex - b) < tolerance:
+            probes = [x for x in (b - tolerance, b + tolerance) if a < x < c and x not in points]
+            if probes:
+                points.update({x: f(x) for x in probes})
+                continue
+        if not a < vertex < c or vertex in points:  # golden step into the larger half
+            vertex = b + 0.381966 * ((c - b) if c - b > b - a else (a - b))
+        points[vertex] = f(vertex)
+    return min(points, key=lambda x: points[x])
+
+
 @dataclass(frozen=True)
 class _Signal:
     """One joint's normalised speed on the IMU grid (i) and the OptiTrack grid (o)."""
@@ -258,12 +298,12 @@ def xcorr(
 
     def refine(center: float, window: tuple[float, float] | None, half_steps: int = 2) -> float:
         # A scan of +-half_steps grid steps first (the cost need not be unimodal that wide),
-        # then a golden-section search within one scan spacing of the best point.
+        # then parabolic steps within one scan spacing of the best point.
         cost = cost_factory(window)
         spacing = step / 2.0
         scan = center + spacing * np.arange(-2 * half_steps, 2 * half_steps + 1)
         best = float(scan[int(np.argmin([cost(float(x)) for x in scan]))])
-        return golden_section_minimum(cost, best - spacing, best + spacing, tolerance=1e-5)
+        return parabolic_minimum(cost, best - spacing, best + spacing, tolerance=1e-5)
 
     offset: float | None = None
     skew = 0.0
