@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+T = TypeVar('T')
 
 
 class ParameterError(ValueError):
@@ -106,3 +108,17 @@ def declare_parameters(node: Any, params: Iterable[Param]) -> dict[str, Any]:
         value = node.get_parameter(p.name).value
         values[p.name] = p.validate(value, node.get_name())
     return values
+
+
+def config_from(cls: type[T], p: dict[str, Any], prefix: str = '', **given: Any) -> T:
+    """A config dataclass from declared parameter values: each field takes the parameter named
+    ``prefix + field`` (or just ``field``) when there is one, ``given`` overrides, the rest keep
+    their defaults. Parameters and config fields share their names by design."""
+    values: dict[str, Any] = {}
+    for f in fields(cls):  # type: ignore[arg-type]
+        for key in (prefix + f.name, f.name):
+            if key in p:
+                values[f.name] = p[key]
+                break
+    values.update(given)
+    return cls(**values)

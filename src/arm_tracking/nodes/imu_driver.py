@@ -49,7 +49,7 @@ from arm_tracking.imu.serial_link import PROTOCOLS, ImuSerialLink, LinkSettings
 from arm_tracking.imu.xbus_ids import MAGNETIC_FIELD_AU_TESLA, StatusFlag
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
 from arm_tracking.nodes._imu_cdr import ImuCdr, MagneticFieldCdr
-from arm_tracking.nodes._params import Param, ParameterError, declare_parameters
+from arm_tracking.nodes._params import Param, ParameterError, config_from, declare_parameters
 from arm_tracking.nodes._runtime import run_node
 
 PARAMETERS: tuple[Param, ...] = (
@@ -187,34 +187,10 @@ class ImuDriverNode(Node):
             self.frame_id, diagonal_covariance(p['magnetic_field_stddev_tesla'])
         )
         try:
-            line_format = LineFormat(
-                fields=tuple(p['line_fields']),
-                tag=p['line_tag'],
-                time_unit=p['line_time_unit'],
-                acceleration_unit=p['line_acceleration_unit'],
-                rate_unit=p['line_rate_unit'],
-                magnetic_unit=p['line_magnetic_unit'],
-                checksum=p['line_checksum'],
-            )
+            line_format = config_from(LineFormat, p, 'line_', fields=tuple(p['line_fields']))
         except ValueError as exc:
             raise ParameterError(f"{self.get_name()}: parameter 'line_fields': {exc}") from exc
-        settings = LinkSettings(
-            port=p['port'],
-            baud=p['baud'],
-            protocol=p['protocol'],
-            rate_hz=p['rate_hz'],
-            configure_device=p['configure_device'],
-            target_baud=p['target_baud'],
-            with_magnetic_field=p['with_magnetic_field'],
-            magnetic_field_au_tesla=p['magnetic_field_au_tesla'],
-            witmotion_magnetic_lsb_tesla=p['witmotion_magnetic_lsb_tesla'],
-            line_format=line_format,
-            clock_time_constant_s=p['clock_time_constant_s'],
-            use_device_clock=p['use_device_clock'],
-            reconnect_min_s=p['reconnect_min_s'],
-            reconnect_max_s=p['reconnect_max_s'],
-            read_interval_s=p['read_interval_s'],
-        )
+        settings = config_from(LinkSettings, p, line_format=line_format)
         self.published = {'data': 0, 'data_raw': 0, 'mag': 0}
         self._listened = {'data': True, 'data_raw': True, 'mag': True}
         self._listeners_checked = 0.0

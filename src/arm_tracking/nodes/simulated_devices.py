@@ -15,7 +15,7 @@ from typing import Any
 from rclpy.node import Node
 
 from arm_tracking.nodes._diagnostics import OK, WARN, Diagnostics
-from arm_tracking.nodes._params import Param, declare_parameters
+from arm_tracking.nodes._params import Param, config_from, declare_parameters
 from arm_tracking.nodes._runtime import run_node
 
 PARAMETERS: tuple[Param, ...] = (
@@ -51,23 +51,13 @@ class SimulatedDevicesNode(Node):
         from arm_tracking.simulation.session import SessionConfig
 
         p = declare_parameters(self, PARAMETERS)
-        session = SessionConfig(
-            duration_s=p['duration_s'],
-            seed=p['seed'],
-            speed=p['speed'],
-            imu_rate_hz=p['imu_rate_hz'],
-            magnetometer=p['magnetometer'],
-            soft_tissue=p['soft_tissue'],
+        session = config_from(
+            SessionConfig,
+            p,
             # devices report physical time; the drivers map it to ROS time themselves
             optitrack=OptiTrackConfig(rate_hz=p['optitrack_rate_hz'], offset_s=0.0, skew=0.0),
         )
-        natnet = NatNetServerConfig(
-            multicast=p['natnet_multicast'],
-            server_address=p['natnet_server_address'],
-            command_port=p['natnet_command_port'],
-            data_port=p['natnet_data_port'],
-            natnet_version=p['natnet_version'],
-        )
+        natnet = config_from(NatNetServerConfig, p, 'natnet_')
         self.rig = SimulatedRig(session, natnet, link_dir=Path(p['link_dir']))
         self.rig.start(motion_delay_s=p['motion_delay_s'])
         self.get_logger().info(
