@@ -22,7 +22,8 @@ class CountingSource:
     def __call__(self, t_s: float):
         return still_reading(t_s)
 
-    def reanchor(self) -> None:
+    def reanchor(self, zero_monotonic_s: float, host_s_per_device_s: float) -> None:
+        assert zero_monotonic_s <= time.monotonic() and host_s_per_device_s == 1.0
         self.reanchors += 1
 
 

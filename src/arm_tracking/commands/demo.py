@@ -603,7 +603,8 @@ def _summary(
         '',
         f'alignment ({s["method"]}, temporal {t["method"]}): scale {s["scale"]:.4f} '
         f'(true {truth["scale"]:.4f}), rotation off by {rot_err:.2f} deg, translation off by '
-        f'{trans_err:.1f} mm, clock offset {t["offset_s"] * 1e3:.1f} ms',
+        f'{trans_err:.1f} mm, clock offset {t["offset_s"] * 1e3:.1f} ms (true 0: both sides are '
+        'stamped on this host clock)',
         '',
         f'{"stream":<40}{"sent":>8}{"received":>10}{"lost":>7}',
     ]

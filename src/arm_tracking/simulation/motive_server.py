@@ -159,6 +159,9 @@ class SimulatedMotive:
         self._epoch_ns = now_mono - int(self.clock_offset_s * 1e9)
         self._start_mono_ns = now_mono
         self.start_time_ns = time.time_ns()
+        reanchor = getattr(self.source, 'reanchor', None)
+        if callable(reanchor):  # frame k (server time k / rate) is exposed at start + k periods
+            reanchor(now_mono * 1e-9, 1.0)
         self._stop.clear()
         self._running = True
         self._threads = [
@@ -347,10 +350,10 @@ class SimulatedMotive:
                 sock.sendto(datagram, target)
 
     def _stream_loop(self) -> None:
-        period_ns = int(1e9 / self.rate_hz)
+        period_ns = 1e9 / self.rate_hz  # float: frame k is exposed exactly k / rate after start
         k = 0
         while not self._stop.is_set():
-            mid_mono = self._start_mono_ns + k * period_ns
+            mid_mono = self._start_mono_ns + round(k * period_ns)
             send_at = mid_mono + int(self.latency_s * 1e9)
             delay = (send_at - time.monotonic_ns()) / 1e9
             if delay > 0 and self._stop.wait(delay):

@@ -140,13 +140,14 @@ class SimulatedSerialDevice:
 
     def restart_clock(self) -> None:
         """Device time and sample numbering restart at 0 from now (power-up, reset). A source
-        with a ``reanchor()`` method is told, so it can map the new device time again."""
+        with a ``reanchor(zero_monotonic_s, host_s_per_device_s)`` method is told where the new
+        device time zero lies, so its samples show the motion at their own instants."""
         self._sequence = 0
         self._boot_host_s = time.monotonic()
         self._next_due_s = self._boot_host_s
         reanchor = getattr(self.source, 'reanchor', None)
         if callable(reanchor):
-            reanchor()
+            reanchor(self._boot_host_s, 1.0 + self.clock_drift_ppm * 1e-6)
 
     @property
     def sample_period_host_s(self) -> float:
