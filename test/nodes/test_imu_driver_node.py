@@ -85,6 +85,10 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
         mag.wait_for(50, timeout_s=5.0)
         raw.wait_for(400, timeout_s=5.0)
         emitted = {round(e.device_time_s, 4): e for e in sim.emitted_samples()}
+        wall_minus_monotonic_s = time.time() - time.monotonic()
+        measured_s = {
+            t: sim.sample_instant_monotonic_s(t) + wall_minus_monotonic_s for t in emitted
+        }
     finally:
         sim.stop()
     assert node.link.device_info.product_code == 'MTi-G-700-2A8G4'
@@ -108,10 +112,10 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
     device_t = np.array([m.linear_acceleration.x for m in msgs], float)
     stamps = np.array([stamp_ns(m) for m in msgs], float) * 1e-9
     assert np.std(stamps - device_t) < 1e-3
-    emission = np.array([emitted[round(t, 4)].host_time_ns for t in device_t]) * 1e-9
-    # stamps carry the minimum transport delay, not the mean (0.4 ms idle, ~0 under load
-    # where the simulated device itself writes late; the mean line sat 1.8-2 ms late idle)
-    assert abs(np.median(stamps - emission)) < 0.005
+    # against the instant each sample was measured (not when a busy machine got it written):
+    # stamps carry only the minimum transport delay (0.3-0.5 ms here), not the mean
+    measured = np.array([measured_s[round(t, 4)] for t in device_t])
+    assert abs(np.median(stamps - measured)) < 0.002
 
 
 def test_unplug_reports_error_and_replug_reconfigures(ros):

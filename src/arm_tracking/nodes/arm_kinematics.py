@@ -317,6 +317,7 @@ class ArmKinematicsNode(Node):
             return response
         received_before = dict(self._received)
         finished: Future[bool] = Future(executor=self.executor)
+        finished.add_done_callback(lambda _: None)  # wakes the executor to resume this call
         self._recording_finished = finished
         self._start_recording()
         timeout_s = self._window_ns / 1e9 + self._calibration_timeout_s

@@ -149,6 +149,11 @@ class SimulatedSerialDevice:
         if callable(reanchor):
             reanchor(self._boot_host_s, 1.0 + self.clock_drift_ppm * 1e-6)
 
+    def sample_instant_monotonic_s(self, device_time_s: float) -> float:
+        """When (monotonic clock) the sample of ``device_time_s`` was measured, since the last
+        power-up: the truth a driver's stamps are judged against."""
+        return self._boot_host_s + device_time_s * (1.0 + self.clock_drift_ppm * 1e-6)
+
     @property
     def sample_period_host_s(self) -> float:
         return (1.0 + self.clock_drift_ppm * 1e-6) / self.rate_hz
