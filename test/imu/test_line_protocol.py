@@ -112,7 +112,13 @@ def test_simulated_device_on_a_pty_at_60_hz_with_damaged_lines():
     device = SimulatedLineImu(source, malformed_rate=0.1, bad_checksum_rate=0.1, seed=2)
     device.start()
     try:
+        # pyserial flushes the input when it opens the port: hold the stream until then, so
+        # every line counted below reaches the parser whole
+        device.streaming = False
+        time.sleep(0.05)  # what was already written drains into the pty, to be flushed
         port = serial.Serial(device.port, 115200, timeout=0.05)
+        before = len(device.emitted_samples())
+        device.streaming = True
         parser = LineImuParser()
         samples = []
         deadline = time.monotonic() + 1.2
@@ -124,13 +130,12 @@ def test_simulated_device_on_a_pty_at_60_hz_with_damaged_lines():
         port.close()
     finally:
         device.stop()
-    sent = device.emitted_samples()
+    sent = device.emitted_samples()[before:]
     damaged = {e.label for e in sent} & device.damaged
     assert len(sent) >= 30 and damaged
     c = parser.counters
-    # the first line may be cut by opening the port mid-stream
-    assert len(samples) + c.malformed_lines in (len(sent), len(sent) - 1)
-    assert len(damaged) - 1 <= c.malformed_lines <= len(damaged) + 1
+    assert len(samples) + c.malformed_lines == len(sent)
+    assert c.malformed_lines == len(damaged)
     for s in samples:
         assert s.angular_velocity_rad_s == pytest.approx((0, 0, 0.2))
         assert s.orientation_xyzw[2] == pytest.approx(math.sin(0.1 * s.device_time_s), abs=2e-3)
