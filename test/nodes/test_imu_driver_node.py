@@ -84,11 +84,7 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
         data.wait_for(400, timeout_s=15.0)
         mag.wait_for(50, timeout_s=5.0)
         raw.wait_for(400, timeout_s=5.0)
-        emitted = {round(e.device_time_s, 4): e for e in sim.emitted_samples()}
         wall_minus_monotonic_s = time.time() - time.monotonic()
-        measured_s = {
-            t: sim.sample_instant_monotonic_s(t) + wall_minus_monotonic_s for t in emitted
-        }
     finally:
         sim.stop()
     assert node.link.device_info.product_code == 'MTi-G-700-2A8G4'
@@ -114,7 +110,7 @@ def test_xsens_is_configured_and_values_and_stamps_are_published(ros):
     assert np.std(stamps - device_t) < 1e-3
     # against the instant each sample was measured (not when a busy machine got it written):
     # stamps carry only the minimum transport delay (0.3-0.5 ms here), not the mean
-    measured = np.array([measured_s[round(t, 4)] for t in device_t])
+    measured = [sim.sample_instant_monotonic_s(t) + wall_minus_monotonic_s for t in device_t]
     assert abs(np.median(stamps - measured)) < 0.002
 
 
