@@ -58,3 +58,33 @@ def test_tf_message_round_trip_over_fallback_broadcaster(ros):
     got = received.wait_for(1)[0].transforms[0]
     assert (got.header.frame_id, got.child_frame_id) == ('arm_base', 'shoulder')
     assert got.transform.translation.z == -0.3
+
+
+def test_the_node_executor_keeps_up_with_six_sensor_streams(ros):
+    """Guards the executor choice (nodes/_runtime.py): three 100 Hz and three 50 Hz streams
+    with the sensor QoS the nodes use (best effort, depth 5), for 3 s. Single-threaded it takes
+    all of them; rclpy's MultiThreadedExecutor (Jazzy, Kilted) took 10-15 % here, the rest
+    overflowing the depth-5 queues while it busy-looped (ros2/rclpy#1452). 95 % leaves room
+    for a loaded machine."""
+    import time
+
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import qos_profile_sensor_data
+
+    topics = [f'/smoke/stream_{k}' for k in range(6)]
+    collectors = [ros.collect(PoseStamped, t, qos_profile_sensor_data) for t in topics]
+    talker = ros.node('smoke_streams')
+    pubs = [talker.create_publisher(PoseStamped, t, qos_profile_sensor_data) for t in topics]
+    for pub in pubs:
+        ros.wait_for_subscribers(pub)
+    rate_hz, ticks = 100.0, 300
+    start = time.monotonic()
+    for k in range(ticks):
+        for n, pub in enumerate(pubs):
+            if n < 3 or k % 2 == 0:
+                pub.publish(PoseStamped())
+        time.sleep(max(0.0, start + (k + 1) / rate_hz - time.monotonic()))
+    time.sleep(0.5)  # what is in flight arrives
+    sent = [ticks if n < 3 else ticks // 2 for n in range(6)]
+    received = [len(c.messages) for c in collectors]
+    assert all(r >= 0.95 * s for r, s in zip(received, sent, strict=True)), (received, sent)
