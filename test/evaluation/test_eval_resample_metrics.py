@@ -176,3 +176,31 @@ def test_parabolic_minimum_is_exact_on_a_parabola_and_falls_back_elsewhere():
     assert parabolic_minimum(lambda x: abs(x - 0.031), 0.0, 0.05, 1e-7) == pytest.approx(
         0.031, abs=1e-6
     )
+
+
+def test_period_averaged_speed_has_no_ripple_with_the_sample_period():
+    """Speed of interpolated noisy positions is noisier at sample instants than between them;
+    the xcorr refinement reads the speed averaged over two periods, whose noise does not
+    depend on where in the sample period it is read (else the offset locks onto that ripple)."""
+    from arm_tracking.evaluation.temporal import _period_averaged_speed, speed
+    from arm_tracking.evaluation.tracks import Track
+
+    rng = np.random.default_rng(4)
+    period = 1 / 400
+    t = np.arange(0, 20, period)
+    p = np.stack([0.1 * t, 0 * t, 0 * t], axis=1) + rng.normal(0, 1e-3, (t.shape[0], 3))
+    track = Track.cleaned(t, p, 'wrist')
+    smooth = _period_averaged_speed(track, 0.02, 0.1)
+    query = np.arange(1.0, 19.0, 0.01)
+
+    def noise(values):
+        return float(np.nanstd(values))
+
+    raw_at_samples, raw_between = (
+        noise(speed(track, query + f * period, 0.02, 0.1)) for f in (0.0, 0.5)
+    )
+    smooth_at_samples, smooth_between = (noise(smooth(query + f * period)) for f in (0.0, 0.5))
+    assert raw_at_samples / raw_between > 1.3  # the ripple is real
+    assert abs(smooth_at_samples / smooth_between - 1.0) < 0.03
+    assert np.nanmean(smooth(query)) == pytest.approx(0.1, rel=0.1)  # |v| of noisy v: biased up
+    assert np.nanmean(smooth(query)) <= np.nanmean(speed(track, query, 0.02, 0.1))

@@ -223,6 +223,40 @@ def _coarse_peak(
     return float((best - m) * step), float(normalised[best])
 
 
+SPEED_SUBSAMPLES = 4  # points per IMU sample period in the period-averaged speed
+# Averaged over two periods: with linear interpolation that is a cubic B-spline kernel on the
+# samples, whose noise hardly depends on the phase (over one period, a quadratic one: +-5 %).
+SPEED_AVERAGED_PERIODS = 2
+
+
+def _period_averaged_speed(
+    track: Track, half_window_s: float, gap_limit_s: float
+) -> Callable[[FloatArray], FloatArray]:
+    """``speed`` of ``track`` averaged over SPEED_AVERAGED_PERIODS sample periods (a moving
+    mean of SPEED_SUBSAMPLES points per period), as a function of time (linear interpolation;
+    NaN outside the track and wherever the average touches a gap)."""
+    step = track.median_period_s() / SPEED_SUBSAMPLES
+    sub = SPEED_SUBSAMPLES * SPEED_AVERAGED_PERIODS
+    grid = _grid(track.start_s + half_window_s, track.end_s - half_window_s, step)
+    v = speed(track, grid, half_window_s, gap_limit_s)
+    valid = np.isfinite(v)
+    sums = np.concatenate([[0.0], np.cumsum(np.where(valid, v, 0.0))])
+    counts = np.concatenate([[0], np.cumsum(valid)])
+    with np.errstate(invalid='ignore', divide='ignore'):
+        mean = (sums[sub:] - sums[:-sub]) / sub
+    mean[(counts[sub:] - counts[:-sub]) < sub] = np.nan
+    t = grid[: mean.shape[0]] + 0.5 * (sub - 1) * step
+
+    def at(query_t_s: FloatArray) -> FloatArray:
+        if t.shape[0] < 2:
+            return np.full(query_t_s.shape, np.nan)
+        out = np.interp(query_t_s, t, mean)
+        out[(query_t_s < t[0]) | (query_t_s > t[-1])] = np.nan
+        return np.asarray(out, dtype=np.float64)
+
+    return at
+
+
 def xcorr(
     imu: Mapping[str, Track], optitrack: Mapping[str, Track], options: XcorrOptions
 ) -> TimeAlignment:
@@ -267,6 +301,12 @@ def xcorr(
         )
     coarse, peak = found
 
+    # The IMU side of the refinement cost is read from its speed averaged over IMU sample
+    # periods: the speed of linearly interpolated noisy positions is noisier at sample instants
+    # than between them, which made the cost ripple with the IMU period and pulled the
+    # refined offset onto that ripple (by up to 6 ms on slow motion).
+    smooth_imu_speed = {j: _period_averaged_speed(imu[j], h, gap) for j in used}
+
     def cost_factory(window: tuple[float, float] | None) -> Callable[[float], float]:
         samples = []
         for j in used:
@@ -282,7 +322,7 @@ def xcorr(
         def cost(offset: float) -> float:
             total, n = 0.0, 0
             for j, go, so in samples:
-                si = speed(imu[j], go - offset, h, gap)
+                si = smooth_imu_speed[j](go - offset)
                 ok = np.isfinite(si) & np.isfinite(so)
                 if np.count_nonzero(ok) < 10:
                     continue
