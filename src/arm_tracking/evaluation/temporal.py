@@ -227,32 +227,49 @@ SPEED_SUBSAMPLES = 4  # points per IMU sample period in the period-averaged spee
 # Averaged over two periods: with linear interpolation that is a cubic B-spline kernel on the
 # samples, whose noise hardly depends on the phase (over one period, a quadratic one: +-5 %).
 SPEED_AVERAGED_PERIODS = 2
+SPEED_CHUNK = 1 << 18  # grid points per speed() call (bounded temporaries on long sessions)
 
 
 def _period_averaged_speed(
     track: Track, half_window_s: float, gap_limit_s: float
 ) -> Callable[[FloatArray], FloatArray]:
     """``speed`` of ``track`` averaged over SPEED_AVERAGED_PERIODS sample periods (a moving
-    mean of SPEED_SUBSAMPLES points per period), as a function of time (linear interpolation;
-    NaN outside the track and wherever the average touches a gap)."""
+    mean of SPEED_SUBSAMPLES points per period), as a function of time (linear interpolation; NaN
+    outside the track and wherever the average touches a gap).
+
+    An hour at 400 Hz is millions of grid points per joint: the speed is computed in chunks
+    and the result kept as float32 on an implicit regular grid (no time array).
+    """
     step = track.median_period_s() / SPEED_SUBSAMPLES
     sub = SPEED_SUBSAMPLES * SPEED_AVERAGED_PERIODS
-    grid = _grid(track.start_s + half_window_s, track.end_s - half_window_s, step)
-    v = speed(track, grid, half_window_s, gap_limit_s)
+    t0 = track.start_s + half_window_s
+    n = max(0, int(np.floor((track.end_s - half_window_s - t0) / step)) + 1)
+    v = np.empty(n, dtype=np.float32)
+    for a in range(0, n, SPEED_CHUNK):
+        b = min(n, a + SPEED_CHUNK)
+        v[a:b] = speed(
+            track, t0 + step * np.arange(a, b, dtype=np.float64), half_window_s, gap_limit_s
+        )
     valid = np.isfinite(v)
-    sums = np.concatenate([[0.0], np.cumsum(np.where(valid, v, 0.0))])
+    sums = np.concatenate([[0.0], np.cumsum(np.where(valid, v, 0.0), dtype=np.float64)])
     counts = np.concatenate([[0], np.cumsum(valid)])
-    with np.errstate(invalid='ignore', divide='ignore'):
-        mean = (sums[sub:] - sums[:-sub]) / sub
+    del v, valid
+    mean = ((sums[sub:] - sums[:-sub]) / sub).astype(np.float32)
     mean[(counts[sub:] - counts[:-sub]) < sub] = np.nan
-    t = grid[: mean.shape[0]] + 0.5 * (sub - 1) * step
+    del sums, counts
+    first = t0 + 0.5 * (sub - 1) * step  # the time of mean[0]
 
     def at(query_t_s: FloatArray) -> FloatArray:
-        if t.shape[0] < 2:
-            return np.full(query_t_s.shape, np.nan)
-        out = np.interp(query_t_s, t, mean)
-        out[(query_t_s < t[0]) | (query_t_s > t[-1])] = np.nan
-        return np.asarray(out, dtype=np.float64)
+        x = (np.asarray(query_t_s, dtype=np.float64) - first) / step
+        out = np.full(x.shape, np.nan)
+        if mean.shape[0] < 2:
+            return out
+        inside = (x >= 0) & (x <= mean.shape[0] - 1)
+        xi = x[inside]
+        k = np.minimum(np.floor(xi).astype(np.int64), mean.shape[0] - 2)
+        f = xi - k
+        out[inside] = mean[k] * (1.0 - f) + mean[k + 1] * f
+        return out
 
     return at
 
