@@ -8,11 +8,16 @@ the fast path can never let through what the strict decoder would refuse.
 from __future__ import annotations
 
 import struct
+import sys
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from packet_mutations import with_bytes, with_count, with_true_length
 
 from arm_tracking.natnet import (
     AnalogData,
@@ -93,11 +98,6 @@ def _agree(data: bytes, version: Version) -> None:
         assert repr(strict) == repr(fast)  # repr: mutated floats may be NaN (NaN != NaN)
 
 
-def _with_true_length(out: bytearray) -> bytes:
-    out[2:4] = struct.pack('<H', (len(out) - 4) & 0xFFFF)
-    return bytes(out)
-
-
 @pytest.mark.parametrize('version', FAST_VERSIONS, ids=str)
 def test_lean_frames_take_the_fast_path_and_equal_the_strict_decode(version):
     data = _lean_frame(version)
@@ -134,10 +134,7 @@ def test_skeletons_and_force_plates_are_left_to_the_strict_decoder(version):
 )
 def test_mutated_bytes_fast_and_strict_agree(samples, index, edits):
     data, version = samples[index]
-    out = bytearray(data)
-    for pos, value in edits:
-        out[4 + pos % (len(out) - 4)] = value
-    _agree(_with_true_length(out), version)
+    _agree(with_bytes(data, edits), version)
 
 
 @FUZZ
@@ -148,17 +145,14 @@ def test_mutated_bytes_fast_and_strict_agree(samples, index, edits):
 )
 def test_mutated_counts_fast_and_strict_agree(samples, index, pos, count):
     data, version = samples[index]
-    out = bytearray(data)
-    at = 4 + pos % max(1, len(out) - 8)
-    out[at : at + 4] = struct.pack('<i', count)
-    _agree(_with_true_length(out), version)
+    _agree(with_count(data, pos, count), version)
 
 
 @FUZZ
 @given(index=st.integers(0, 4), cut=st.integers(0, 10_000), junk=st.binary(max_size=12))
 def test_truncated_or_extended_fast_and_strict_agree(samples, index, cut, junk):
     data, version = samples[index]
-    _agree(_with_true_length(bytearray(data[: 4 + cut % (len(data) - 3)] + junk)), version)
+    _agree(with_true_length(bytearray(data[: 4 + cut % (len(data) - 3)] + junk)), version)
 
 
 def test_records_build_on_first_use_and_compare_like_tuples():

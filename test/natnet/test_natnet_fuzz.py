@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from natnet_strategies import VERSIONS
+from packet_mutations import with_bytes, with_count, with_true_length
 
 from arm_tracking.natnet import (
     AnalogData,
@@ -100,14 +101,6 @@ def _decode_or_natnet_error(data: bytes, version: Version | None) -> None:
         assert str(exc)  # the message names what went wrong
 
 
-def _with_true_length(data: bytes | bytearray) -> bytes:
-    """Fix the header byte count so the decoder goes past the header check."""
-    out = bytearray(data)
-    if len(out) >= 4:
-        out[2:4] = struct.pack('<H', (len(out) - 4) & 0xFFFF)
-    return bytes(out)
-
-
 @FUZZ
 @given(data=st.binary(max_size=400), version=st.sampled_from([None, *VERSIONS]))
 def test_random_bytes(data, version):
@@ -131,10 +124,7 @@ def test_random_payload_behind_a_valid_header(message_id, body, version):
 )
 def test_real_packets_with_mutated_bytes(sample, edits):
     data, version = sample
-    out = bytearray(data)
-    for pos, value in edits:
-        out[4 + pos % (len(out) - 4)] = value
-    _decode_or_natnet_error(_with_true_length(out), version)
+    _decode_or_natnet_error(with_bytes(data, edits), version)
 
 
 @FUZZ
@@ -145,10 +135,7 @@ def test_real_packets_with_mutated_bytes(sample, edits):
 )
 def test_real_packets_with_mutated_counts(sample, pos, count):
     data, version = sample
-    out = bytearray(data)
-    at = 4 + pos % max(1, len(out) - 8)
-    out[at : at + 4] = struct.pack('<i', count)
-    _decode_or_natnet_error(_with_true_length(out), version)
+    _decode_or_natnet_error(with_count(data, pos, count), version)
 
 
 @FUZZ
@@ -156,7 +143,7 @@ def test_real_packets_with_mutated_counts(sample, pos, count):
 def test_real_packets_truncated_or_extended(sample, cut, junk):
     data, version = sample
     out = data[: 4 + cut % (len(data) - 3)] + junk
-    _decode_or_natnet_error(_with_true_length(out), version)
+    _decode_or_natnet_error(with_true_length(out), version)
     _decode_or_natnet_error(out, version)  # header count left as it was
 
 
@@ -167,7 +154,7 @@ def test_every_truncation_is_an_error_with_an_offset(index):
         if data[0] == 1 and cut == 4 + 264:
             continue  # a server info cut to its sender part is the valid NatNet 2.x form
         with pytest.raises(NatNetError) as info:
-            decode_packet(_with_true_length(data[:cut]), version)
+            decode_packet(with_true_length(data[:cut]), version)
         assert info.value.offset is not None
         assert 4 <= info.value.offset <= cut
 
