@@ -155,8 +155,9 @@ class ClockFilter:
         return self._predict(x) - y
 
     def _stamp(self, x: float) -> int:
-        line = self._predict(x)
-        if self._envelope:
+        if self._envelope:  # the fitted slope through the earliest arrival
             x_min, y_min, _ = self._envelope[0]
             line = y_min + self._slope() * (x - x_min)
+        else:
+            line = self._predict(x)
         return self._y0_ns + round((x + line - self.latency_s) * 1e9)

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.task import Future
 
 from arm_tracking.nodes._params import ParameterError
+
+T = TypeVar('T')
 
 
 def make_executor(context: Any = None) -> SingleThreadedExecutor:
@@ -23,6 +26,14 @@ def make_executor(context: Any = None) -> SingleThreadedExecutor:
     nodes' own threads, and services that have to wait are coroutines.
     """
     return SingleThreadedExecutor(context=context)
+
+
+def awaitable_result(node: Any) -> Future[T]:
+    """A Future for a coroutine callback of ``node`` to await. Completing it (from any thread)
+    wakes the executor, so the coroutine resumes at once rather than at the next message."""
+    future: Future[T] = Future(executor=node.executor)
+    future.add_done_callback(lambda _: None)  # a done callback is scheduled as a task: a wake-up
+    return future
 
 
 def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None) -> int:

@@ -41,7 +41,7 @@ from arm_tracking.kinematics.sync import Sample, SampleSet, SampleSynchronizer
 from arm_tracking.kinematics.tracker import JOINT_SEGMENT, ArmState, ArmTracker, unit_orientation
 from arm_tracking.nodes._diagnostics import ERROR, OK, WARN, Diagnostics
 from arm_tracking.nodes._params import Param, declare_parameters
-from arm_tracking.nodes._runtime import run_node
+from arm_tracking.nodes._runtime import awaitable_result, run_node
 from arm_tracking.nodes._tf import transform_broadcaster
 
 _IDENTITY_XYZW = [0.0, 0.0, 0.0, 1.0]
@@ -316,8 +316,7 @@ class ArmKinematicsNode(Node):
             )
             return response
         received_before = dict(self._received)
-        finished: Future[bool] = Future(executor=self.executor)
-        finished.add_done_callback(lambda _: None)  # wakes the executor to resume this call
+        finished: Future[bool] = awaitable_result(self)
         self._recording_finished = finished
         self._start_recording()
         timeout_s = self._window_ns / 1e9 + self._calibration_timeout_s

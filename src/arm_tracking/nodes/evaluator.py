@@ -37,7 +37,7 @@ from arm_tracking.evaluation.live import LiveEvaluator
 from arm_tracking.evaluation.temporal import TEMPORAL_METHODS
 from arm_tracking.nodes._diagnostics import OK, WARN, Diagnostics
 from arm_tracking.nodes._params import Param, declare_parameters
-from arm_tracking.nodes._runtime import run_node
+from arm_tracking.nodes._runtime import awaitable_result, run_node
 from arm_tracking.nodes._tf import transform_broadcaster
 
 PARAMETERS: tuple[Param, ...] = (
@@ -257,8 +257,7 @@ class EvaluatorNode(Node):
         """Saves on a worker thread (plots take seconds) while the executor keeps taking
         samples; answers when the folder is written."""
         del request
-        done: Future[str] = Future(executor=self.executor)
-        done.add_done_callback(lambda _: None)  # wakes the executor when the thread finishes
+        done: Future[str] = awaitable_result(self)
 
         def work() -> None:
             try:
