@@ -13,6 +13,31 @@ from collections.abc import Sequence
 # time again in spinning); a user's own setting wins.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
+# glibc's allocator tunables (mallopt(3)): the mmap threshold at its maximum and a trim
+# threshold large enough that the many 1-30 MB arrays of a session are reused, not unmapped
+# and faulted in again (100k page faults and 0.15 s of system time per 10-minute evaluation;
+# the peak memory is the same). A user's MALLOC_* environment wins; elsewhere a no-op.
+MALLOC_MMAP_THRESHOLD_BYTES = 32 << 20
+MALLOC_TRIM_THRESHOLD_BYTES = 256 << 20
+
+
+def tune_allocator() -> bool:
+    """Sets the two tunables where the C library has glibc's mallopt; True when set."""
+    if any(k in os.environ for k in ('MALLOC_MMAP_THRESHOLD_', 'MALLOC_TRIM_THRESHOLD_')):
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):  # not glibc (macOS has no mallopt)
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    return bool(
+        mallopt(m_mmap_threshold, MALLOC_MMAP_THRESHOLD_BYTES)
+        and mallopt(m_trim_threshold, MALLOC_TRIM_THRESHOLD_BYTES)
+    )
+
+
 # name -> (module under arm_tracking.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     'demo': ('demo', 'run the whole system on simulated hardware and print the evaluation'),
@@ -40,6 +65,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    tune_allocator()
     words = list(sys.argv[1:] if argv is None else argv)
     chosen = next((w for w in words if not w.startswith('-')), '')
     args = build_parser(only=chosen).parse_args(words)

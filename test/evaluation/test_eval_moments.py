@@ -26,6 +26,14 @@ def _pairs(seed: int = 0, n: int = 900, offset: float = 0.0):
     return p, q, w, bins
 
 
+def test_unit_weights_may_be_left_out():
+    p, q, _, bins = _pairs(3)
+    ones = mo.accumulate(bins, 30, p, q, np.ones(p.shape[0]), origin_p=p[0], origin_q=q[0])
+    unit = mo.accumulate(bins, 30, p, q, None, origin_p=p[0], origin_q=q[0])
+    np.testing.assert_array_equal(unit.data, ones.data)
+    assert unit.data[:, 0].sum() == p.shape[0]
+
+
 def test_moments_of_windows_add_up_to_the_direct_umeyama():
     p, q, w, bins = _pairs()
     m = mo.accumulate(bins, 30, p, q, w, origin_p=p[0], origin_q=q[0])

@@ -128,6 +128,22 @@ def test_fft_cross_correlation_matches_scipy():
     np.testing.assert_allclose(cross_correlation(a, b), correlate(a, b, 'full'), atol=1e-10)
 
 
+def test_circular_cross_correlation_matches_an_fft_of_the_signals_own_length():
+    from arm_tracking.evaluation.temporal.signals import circular_cross_correlation
+
+    rng = np.random.default_rng(6)
+    for n in (1, 2, 7, 2 * 857):  # 857: prime, the FFT of that length takes its slow path
+        a, b = rng.normal(size=n), rng.normal(size=n)
+        direct = np.fft.irfft(np.fft.rfft(a) * np.conj(np.fft.rfft(b)), n)
+        np.testing.assert_allclose(circular_cross_correlation(a, b), direct, atol=1e-9)
+        k = n // 3  # and the definition, at one lag
+        assert circular_cross_correlation(a, b)[k] == pytest.approx(
+            sum(a[(m + k) % n] * b[m] for m in range(n))
+        )
+    with pytest.raises(ValueError, match='lengths 3 and 4'):
+        circular_cross_correlation(np.ones(3), np.ones(4))
+
+
 def test_vectorised_text_matches_printf_formatting():
     from arm_tracking.evaluation.textformat import Choice, Fixed, format_rows
 
@@ -152,6 +168,25 @@ def test_vectorised_text_matches_printf_formatting():
     assert len(mismatched) <= n // 1000
     assert text.startswith(printf % (t[0], names[j[0]], 0.0, 12.5))
     assert '\n' + printf % (t[1], names[j[1]], -3.25, 99.999999999) in text
+
+
+def test_text_of_pieces_whose_rows_share_leading_digits_matches_printf():
+    """Leading digits common to a piece's rows are written once: pieces of 7 rows where all,
+    some or none of the whole digits agree, a carry across a power of ten included."""
+    from arm_tracking.evaluation.textformat import Fixed, format_rows
+
+    rng = np.random.default_rng(12)
+    t = np.r_[
+        1699999999.0 + np.sort(rng.uniform(0, 2, 40)),  # 1699999999 -> 1700000000 within pieces
+        [1699999999.9999996, 1699999999.9999999],  # round up across the power of ten
+        np.full(9, 12.25),  # one value: every digit shared
+        rng.uniform(0, 1, 20),  # whole part 0 throughout
+        rng.uniform(0, 10**6, 20),  # nothing shared
+    ]
+    e = rng.normal(scale=0.4, size=t.shape[0])
+    text = format_rows([Fixed(t, 6), ' ', Fixed(e, 9)], t.shape[0], chunk_rows=7).decode()
+    expected = ''.join(f'{a:.6f} {b:.9f}\n' for a, b in zip(t, e, strict=True))
+    assert text == expected
 
 
 def test_parabolic_minimum_is_exact_on_a_parabola_and_falls_back_elsewhere():
@@ -197,6 +232,46 @@ def test_period_averaged_speed_has_no_ripple_with_the_sample_period():
     assert abs(smooth_at_samples / smooth_between - 1.0) < 0.03
     assert np.nanmean(smooth(query)) == pytest.approx(0.1, rel=0.1)  # |v| of noisy v: biased up
     assert np.nanmean(smooth(query)) <= np.nanmean(speed(track, query, 0.02, 0.1))
+
+
+def test_grid_speed_is_the_speed_at_the_grid_times_with_or_without_a_whole_shift():
+    from arm_tracking.evaluation.temporal.signals import grid, grid_speed, speed
+    from arm_tracking.timeseries.track import Track
+
+    rng = np.random.default_rng(9)
+    t = np.cumsum(rng.uniform(0.002, 0.003, 4000))
+    t = np.r_[t[:2000], t[2000:] + 0.5]  # a 0.5 s gap: NaN speeds around it
+    track = Track.cleaned(t, rng.normal(size=(t.shape[0], 3)), 'wrist')
+    for step, h in ((0.01, 0.02), (0.01, 0.025), (0.003, 0.02)):  # shifts 2, none, none
+        g = grid(track.start_s + h, track.end_s - h, step)
+        fast, plain = grid_speed(track, g, step, h, 0.1), speed(track, g, h, 0.1)
+        np.testing.assert_array_equal(np.isnan(fast), np.isnan(plain))
+        assert np.isnan(plain).any() and not np.isnan(plain).all()
+        np.testing.assert_allclose(fast, plain, rtol=1e-9, atol=1e-12, equal_nan=True)
+
+
+def test_period_averaged_speed_reads_alike_inside_and_across_its_edges():
+    """Queries all inside the averaged grid take a path without masks; mixed with queries
+    outside (NaN there) the inside ones read the same, and a gap reads NaN either way."""
+    from arm_tracking.evaluation.temporal.signals import period_averaged_speed
+    from arm_tracking.timeseries.track import Track
+
+    rng = np.random.default_rng(10)
+    period = 1 / 400
+    t = np.arange(0, 10, period)
+    t = t[(t < 4.0) | (t > 4.5)]  # a gap
+    p = np.stack([np.sin(t), np.cos(2 * t), 0 * t], axis=1) + rng.normal(0, 1e-4, (t.shape[0], 3))
+    at = period_averaged_speed(Track.cleaned(t, p, 'wrist'), 0.02, 0.1)
+    inside = np.linspace(0.5, 9.5, 2001)
+    mixed = np.r_[-1.0, inside, 11.0]
+    alone, together = at(inside), at(mixed)
+    np.testing.assert_allclose(together[1:-1], alone, rtol=1e-12, equal_nan=True)
+    assert np.isnan(together[[0, -1]]).all()
+    in_gap = (inside > 4.0) & (inside < 4.5)
+    clear = (inside < 4.0 - 0.05) | (inside > 4.5 + 0.05)  # beyond the half window and average
+    assert np.isnan(alone[in_gap]).all() and not np.isnan(alone[clear]).any()
+    v = np.hypot(np.cos(inside), 2 * np.sin(2 * inside))  # the true speed
+    np.testing.assert_allclose(alone[clear], v[clear], atol=0.01)
 
 
 def test_interpolation_is_valid_exactly_where_bracket_says_on_random_tracks():

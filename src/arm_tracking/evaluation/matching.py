@@ -50,8 +50,10 @@ def match(
         p = interpolate_positions(
             est[j].t_s, est[j].position_m, alignment.to_imu(t), config.gap_limit_s
         )
-        ok = np.all(np.isfinite(p), axis=1)
-        t, p, q = t[ok], p[ok], ref[j].position_m[ok]
+        ok = np.isfinite(p[:, 0] + p[:, 1] + p[:, 2])  # rows with a NaN (a gap) sum to NaN
+        q = ref[j].position_m
+        if not ok.all():
+            t, p, q = t[ok], p[ok], q[ok]
         if config.fit_window_s is None:
             in_fit = np.ones(t.shape[0], dtype=bool)
             scored = in_fit.copy()

@@ -37,14 +37,15 @@ def joint_metrics(errors_m: FloatArray) -> dict[str, Any]:
     mean = np.mean(e, axis=0)
     std = np.std(e, axis=0)
     max_abs = np.max(np.abs(e), axis=0)
+    median, p95 = np.quantile(norm, [0.5, 0.95])  # one partition for both
     return {
         'n': n,
         'rmse': {**_axes(rmse), 'norm': float(np.sqrt(np.mean(norm * norm)))},
         'mean': _axes(mean),
         'std': _axes(std),
         'max_abs': {**_axes(max_abs), 'norm': float(np.max(norm))},
-        'median_norm': float(np.median(norm)),
-        'p95_norm': float(np.percentile(norm, 95.0)),
+        'median_norm': float(median),
+        'p95_norm': float(p95),
     }
 
 

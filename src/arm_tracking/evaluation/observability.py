@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from arm_tracking.evaluation.errors import DegenerateGeometryError, DegenerateSignalError
 from arm_tracking.evaluation.spatial import moments as mo
-from arm_tracking.evaluation.temporal.signals import zscore
+from arm_tracking.evaluation.temporal.signals import circular_cross_correlation, zscore
 
 FloatArray = NDArray[np.float64]
 
@@ -115,8 +115,8 @@ def peak_sharpness(
         if zi is None or zr is None:
             continue
         mi, mr = np.isfinite(imu).astype(float), np.isfinite(ref).astype(float)
-        score += np.fft.irfft(np.fft.rfft(zr) * np.conj(np.fft.rfft(zi)), n)
-        count += np.fft.irfft(np.fft.rfft(mr) * np.conj(np.fft.rfft(mi)), n)
+        score += circular_cross_correlation(zr, zi)
+        count += circular_cross_correlation(mr, mi)
     if n == 0 or not np.any(count > 0.5):
         return PeakSharpness(float('nan'), 0, 0)
     with np.errstate(invalid='ignore', divide='ignore'):

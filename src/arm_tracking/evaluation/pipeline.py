@@ -141,7 +141,10 @@ def build_metrics(
     """The metrics.json content (docs/architecture.md §5) over the scored samples, with the
     uncertainties and checks of issue 12 (None where not estimated: JSON null)."""
     scored_t = [r.t_s[r.scored] for r in results.values()]
-    all_t = np.unique(np.concatenate(scored_t)) if scored_t else np.zeros(0)
+    if scored_t and all(np.array_equal(t, scored_t[0]) for t in scored_t[1:]):
+        all_t = scored_t[0]  # the joints of one OptiTrack frame share its stamps: no sort
+    else:
+        all_t = np.unique(np.concatenate(scored_t)) if scored_t else np.zeros(0)
     similarity, u = spatial.similarity, spatial.uncertainty
     joints = {j: joint_metrics(r.error_m[r.scored]) for j, r in results.items()}
     for j, values in joints.items():

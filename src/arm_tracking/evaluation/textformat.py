@@ -115,7 +115,18 @@ class _Number:
             keep[:, 0] = self.negative
             chars, keep = chars[:, 1:], keep[:, 1:]
         k = self.whole_digits
-        _digits(chars[:, :k], self.whole)
+        # leading digits every row shares (a stamp's "1700000" in seconds, a 0 in metres) are
+        # the same bytes on each row: written once and repeated, the rest computed
+        top = int(self.whole.max()) if self.whole.shape[0] else 0
+        low = int(self.whole.min()) if self.whole.shape[0] else 0
+        varying = next((j for j in range(k) if top // 10**j == low // 10**j), k)
+        if varying < k:
+            chars[:, : k - varying] = np.frombuffer(
+                str(top).encode()[: k - varying], dtype=np.uint8
+            )
+        if varying:
+            prefix = (top // 10**varying) * 10**varying  # 0 when no digit is shared
+            _digits(chars[:, k - varying : k], self.whole - prefix if prefix else self.whole)
         if self.fewest_digits < k:  # leading zeros to drop on some rows
             digits_needed = np.searchsorted(10 ** np.arange(1, k), self.whole, side='right') + 1
             for i in range(k - self.fewest_digits):  # column i holds the digit of 10**(k-1-i)

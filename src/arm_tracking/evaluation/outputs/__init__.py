@@ -109,6 +109,11 @@ class ForkedWriters:
 
 
 def _serve(connection: Any, writers: list[OutputWriter]) -> None:
+    import gc
+
+    # a short-lived child: the cycle collector would only walk the parent's objects and
+    # matplotlib's (~5 % of the child's time); its memory is returned when it ends
+    gc.disable()
     for writer in writers:
         writer.prepare()
     job = connection.recv()

@@ -53,35 +53,38 @@ def accumulate(
     n_bins: int,
     p: FloatArray,
     q: FloatArray,
-    w: FloatArray,
+    w: FloatArray | None,
     *,
     origin_p: FloatArray,
     origin_q: FloatArray,
 ) -> Moments:
-    """Moments (n_bins, WIDTH) of the pairs (p_i, q_i) with weight w_i summed into ``bins``.
+    """Moments (n_bins, WIDTH) of the pairs (p_i, q_i) with weight w_i summed into ``bins``
+    (``w`` None: unit weights, the products by 1 skipped).
 
     One ``bincount`` per entry (34 passes over N-vectors): no (N, 34) temporary, so hours of
-    samples cost a few hundred MB less than stacking them would.
+    samples cost a few hundred MB less than stacking them would. The coordinates are taken
+    as contiguous rows (3, N) once: every product and bincount then reads contiguous memory.
     """
-    pc = np.asarray(p, dtype=np.float64) - origin_p
-    qc = np.asarray(q, dtype=np.float64) - origin_q
-    w = np.asarray(w, dtype=np.float64)
+    pc = np.ascontiguousarray((np.asarray(p, dtype=np.float64) - origin_p).T)
+    qc = np.ascontiguousarray((np.asarray(q, dtype=np.float64) - origin_q).T)
+    weights = None if w is None else np.asarray(w, dtype=np.float64)
     out = np.zeros((n_bins, WIDTH))
 
-    def add(column: int, values: FloatArray) -> None:
+    def add(column: int, values: FloatArray | None) -> None:
         out[:, column] = np.bincount(bins, weights=values, minlength=n_bins)[:n_bins]
 
-    add(0, w)
+    add(0, weights)
+    wp = [pc[a] if weights is None else weights * pc[a] for a in range(3)]
+    wq = [qc[a] if weights is None else weights * qc[a] for a in range(3)]
     for a in range(3):
-        add(1 + a, w * pc[:, a])
-        add(4 + a, w * qc[:, a])
+        add(1 + a, wp[a])
+        add(4 + a, wq[a])
     for a in range(3):
-        wq, wp = w * qc[:, a], w * pc[:, a]
         for b in range(3):
-            add(7 + 3 * a + b, wq * pc[:, b])
+            add(7 + 3 * a + b, wq[a] * pc[b])
             if b >= a:  # symmetric: fill both triangles from one sum
-                add(16 + 3 * a + b, wp * pc[:, b])
-                add(25 + 3 * a + b, wq * qc[:, b])
+                add(16 + 3 * a + b, wp[a] * pc[b])
+                add(25 + 3 * a + b, wq[a] * qc[b])
     for block in (16, 25):
         for a in range(3):
             for b in range(a):

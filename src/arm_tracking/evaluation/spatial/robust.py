@@ -96,12 +96,13 @@ def window_moments(
     data = np.zeros((n_windows, len(pairs), mo.WIDTH))
     for k, (j, m) in enumerate(zip(pairs, mask, strict=True)):
         if np.any(m):
+            every = bool(np.all(m))  # no copies of the samples for a mask of all of them
             part = mo.accumulate(
-                j.window[m],
+                j.window if every else j.window[m],
                 n_windows,
-                j.p[m],
-                j.q[m],
-                np.ones(int(np.count_nonzero(m))),
+                j.p if every else j.p[m],
+                j.q if every else j.q[m],
+                None,
                 origin_p=origin[0],
                 origin_q=origin[1],
             )

@@ -27,6 +27,21 @@ def speed(
     return np.asarray(row_norms(ahead - behind) / (2.0 * half_window_s))
 
 
+def grid_speed(
+    track: Track, grid_t_s: FloatArray, step_s: float, half_window_s: float, gap_limit_s: float
+) -> FloatArray:
+    """``speed`` at the times of a regular grid (``grid``'s: t0 + k step_s). When the half
+    window is a whole number of steps (xcorr's grid is half of it), both ends of every
+    difference are grid points too: each position is interpolated once, not twice."""
+    shift = round(half_window_s / step_s)
+    n = grid_t_s.shape[0]
+    if n == 0 or shift < 1 or abs(shift * step_s - half_window_s) > 1e-9 * half_window_s:
+        return speed(track, grid_t_s, half_window_s, gap_limit_s)
+    times = grid_t_s[0] + step_s * np.arange(-shift, n + shift, dtype=np.float64)
+    p = interpolate_positions(track.t_s, track.position_m, times, gap_limit_s)
+    return np.asarray(row_norms(p[2 * shift :] - p[: -2 * shift]) / (2.0 * half_window_s))
+
+
 def grid(start_s: float, end_s: float, step_s: float) -> FloatArray:
     n = int(np.floor((end_s - start_s) / step_s)) + 1
     return start_s + step_s * np.arange(max(n, 0), dtype=np.float64)
@@ -54,6 +69,21 @@ def cross_correlation(a: FloatArray, b: FloatArray) -> FloatArray:
     full = np.fft.irfft(spectrum, size)
     # lags -(len(b) - 1) .. -1 wrap to the end of the circular result
     return np.concatenate([full[size - (b.shape[0] - 1) :], full[: a.shape[0]]])
+
+
+def circular_cross_correlation(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Circular cross-correlation c[k] = sum_n a[(n + k) mod N] b[n], k = 0 .. N - 1, of two
+    signals of one length N: the full linear one (power-of-two FFTs) folded at N. An FFT of
+    length N itself costs ~20x more when N has a large prime factor, and a grid's N is any."""
+    n = a.shape[0]
+    if b.shape[0] != n:
+        raise ValueError(f'circular cross-correlation of lengths {n} and {b.shape[0]}')
+    if n == 0:
+        return np.zeros(0)
+    full = cross_correlation(a, b)  # lag L at index L + n - 1
+    out = full[n - 1 :].copy()  # lags 0 .. n - 1
+    out[1:] += full[: n - 1]  # lags k - n, wrapped onto k
+    return out
 
 
 def overlap_counts(a_defined: FloatArray, b_defined: FloatArray) -> FloatArray:
@@ -141,24 +171,35 @@ def period_averaged_speed(
         p = interpolate_positions(track.t_s, track.position_m, times, gap_limit_s)
         v[a:b] = row_norms(p[2 * shift :] - p[: -2 * shift]) / (2.0 * h)
     valid = np.isfinite(v)
-    sums = np.concatenate([[0.0], np.cumsum(np.where(valid, v, 0.0), dtype=np.float64)])
-    counts = np.concatenate([[0], np.cumsum(valid)])
-    del v, valid
+    complete = bool(valid.all())  # no gap: no counts of valid points needed
+    sums = np.zeros(n + 1)
+    np.cumsum(v if complete else np.where(valid, v, 0.0), dtype=np.float64, out=sums[1:])
     mean = ((sums[sub:] - sums[:-sub]) / sub).astype(np.float32)
-    mean[(counts[sub:] - counts[:-sub]) < sub] = np.nan
-    del sums, counts
+    if not complete:
+        counts = np.concatenate([[0], np.cumsum(valid)])
+        mean[(counts[sub:] - counts[:-sub]) < sub] = np.nan
+        del counts
+    del v, valid, sums
     first = t0 + 0.5 * (sub - 1) * step  # the time of mean[0]
+
+    slope = np.diff(mean)  # per grid step: the interpolation is mean[k] + f slope[k]
+    last = mean.shape[0] - 1
 
     def at(query_t_s: FloatArray) -> FloatArray:
         x = (np.asarray(query_t_s, dtype=np.float64) - first) / step
+        if last < 1 or x.size == 0:
+            return np.full(x.shape, np.nan)
+        if x.min() >= 0 and x.max() <= last:  # all inside (a window's queries): no mask
+            k = np.minimum(x.astype(np.int64), last - 1)
+            x -= k  # the fraction
+            x *= slope[k]
+            x += mean[k]
+            return x
         out = np.full(x.shape, np.nan)
-        if mean.shape[0] < 2:
-            return out
-        inside = (x >= 0) & (x <= mean.shape[0] - 1)
+        inside = (x >= 0) & (x <= last)
         xi = x[inside]
-        k = np.minimum(np.floor(xi).astype(np.int64), mean.shape[0] - 2)
-        f = xi - k
-        out[inside] = mean[k] * (1.0 - f) + mean[k + 1] * f
+        k = np.minimum(np.floor(xi).astype(np.int64), last - 1)
+        out[inside] = mean[k] + (xi - k) * slope[k]
         return out
 
     return at

@@ -43,10 +43,10 @@ from arm_tracking.evaluation.temporal.clock import ClockFit, fit_clock
 from arm_tracking.evaluation.temporal.signals import (
     cross_correlation,
     grid,
+    grid_speed,
     overlap_counts,
     parabolic_minimum,
     period_averaged_speed,
-    speed,
     zscore,
 )
 from arm_tracking.timeseries import Track
@@ -105,7 +105,8 @@ def joint_speeds(
     h = smoothing_s
     t_i = grid(imu.start_s + h, imu.end_s - h, step_s)
     t_o = grid(optitrack.start_s + h, optitrack.end_s - h, step_s)
-    s_i, s_o = speed(imu, t_i, h, gap_s), speed(optitrack, t_o, h, gap_s)
+    s_i = grid_speed(imu, t_i, step_s, h, gap_s)
+    s_o = grid_speed(optitrack, t_o, step_s, h, gap_s)
     if not (np.nanstd(s_i) >= MIN_SPEED_STD_M_S and np.nanstd(s_o) >= MIN_SPEED_STD_M_S):
         return None
     z_i, z_o = zscore(s_i), zscore(s_o)
@@ -193,41 +194,53 @@ class OffsetRefinement:
         self.imu_speed = {
             j: period_averaged_speed(imu[j], smoothing_s, gap_limit_s) for j in self.joints
         }
-        h = smoothing_s  # each joint's OptiTrack grid, made once: windows take slices of it
+        h = smoothing_s  # each joint's OptiTrack grid and speed, made once: windows slice them
         self._grids = {
             j: grid(optitrack[j].start_s + h, optitrack[j].end_s - h, step_s) for j in self.joints
+        }
+        self._speeds = {
+            j: grid_speed(optitrack[j], self._grids[j], step_s, h, gap_limit_s)
+            for j in self.joints
         }
 
     def costs(self, window: Window | None) -> Callable[[FloatArray], FloatArray]:
         """The cost over the OptiTrack samples in ``window`` (all when None), for an array of
         offsets at once: per joint the residual of the least-squares affine fit, in closed form
         from sums, relative to the OptiTrack speed's variance; averaged over the samples."""
-        h = self.smoothing_s
         samples = []
         for j in self.joints:
-            t = self._grids[j]
+            t, y = self._grids[j], self._speeds[j]
             if window is not None:  # the grid is increasing: the times in [window) are a slice
                 a, b = np.searchsorted(t, window)
-                t = t[a:b]
+                t, y = t[a:b], y[a:b]
             # A strided subset keeps the cost bounded on long recordings; the grid stays dense
             # enough (every n-th step, not a coarser filter) for the sub-sample refinement.
-            t = t[:: max(1, t.shape[0] // REFINE_MAX_POINTS)]
-            samples.append((j, t, speed(self.optitrack[j], t, h, self.gap_limit_s)))
+            every = max(1, t.shape[0] // REFINE_MAX_POINTS)
+            y = y[::every]
+            samples.append((j, t[::every], y, bool(np.isfinite(y).all())))
 
         def costs(offsets_s: FloatArray) -> FloatArray:
             offsets = np.asarray(offsets_s, dtype=np.float64).reshape(-1)
             total = np.zeros(offsets.shape[0])
             count = np.zeros(offsets.shape[0])
-            for j, t, y in samples:
+            for j, t, y, y_complete in samples:
                 x = self.imu_speed[j](t[None, :] - offsets[:, None])
-                ok = np.isfinite(x) & np.isfinite(y)[None, :]
-                x, yy = np.where(ok, x, 0.0), np.where(ok, y[None, :], 0.0)
-                n = ok.sum(axis=1).astype(np.float64)
-                safe = np.maximum(n, 1.0)
-                sx, sy = x.sum(axis=1), yy.sum(axis=1)
-                cxx = np.einsum('ij,ij->i', x, x) - sx * sx / safe
-                cxy = np.einsum('ij,ij->i', x, yy) - sx * sy / safe
-                cyy = np.einsum('ij,ij->i', yy, yy) - sy * sy / safe
+                if y_complete and np.isfinite(x).all():  # no gap on either side: no masks
+                    n = np.full(offsets.shape[0], float(y.shape[0]))
+                    safe = np.maximum(n, 1.0)
+                    sx, sy = x.sum(axis=1), float(y.sum())
+                    cxx = np.einsum('ij,ij->i', x, x) - sx * sx / safe
+                    cxy = x @ y - sx * sy / safe
+                    cyy = float(y @ y) - sy * sy / safe
+                else:
+                    ok = np.isfinite(x) & np.isfinite(y)[None, :]
+                    x, yy = np.where(ok, x, 0.0), np.where(ok, y[None, :], 0.0)
+                    n = ok.sum(axis=1).astype(np.float64)
+                    safe = np.maximum(n, 1.0)
+                    sx, sy = x.sum(axis=1), yy.sum(axis=1)
+                    cxx = np.einsum('ij,ij->i', x, x) - sx * sx / safe
+                    cxy = np.einsum('ij,ij->i', x, yy) - sx * sy / safe
+                    cyy = np.einsum('ij,ij->i', yy, yy) - sy * sy / safe
                 with np.errstate(invalid='ignore', divide='ignore'):
                     ssr = cyy - np.where(cxx > 0, cxy * cxy / cxx, 0.0)
                     part = n * np.clip(ssr, 0.0, None) / np.maximum(cyy, 1e-300)
