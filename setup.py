@@ -47,7 +47,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'arm-tracking = arm_tracking.cli:main',
+            'arm-tracking = arm_tracking.cli:run_program',
             'imu_driver = arm_tracking.nodes.imu_driver:main',
             'arm_kinematics = arm_tracking.nodes.arm_kinematics:main',
             'natnet_bridge = arm_tracking.nodes.natnet_bridge:main',

@@ -41,3 +41,32 @@ def test_openblas_runs_single_threaded_unless_the_user_says_otherwise() -> None:
             [sys.executable, '-c', code], capture_output=True, text=True, check=True, env=env
         )
         assert out.stdout.strip() == expected
+
+
+def test_the_program_exits_with_the_commands_code_and_all_its_output(
+    tmp_path, fixtures_dir
+) -> None:
+    """``run_program`` ends the process without the interpreter's teardown: every line must
+    still reach a pipe (hundreds of kB, beyond any buffer) and the code must be the command's."""
+    import json
+
+    frames = (fixtures_dir / 'xsens' / 'einride-xsens-go' / '1' / 'output.bin').read_bytes()
+    path = tmp_path / 'long.bin'
+    path.write_bytes(frames * 40)  # 4000 messages
+    done = subprocess.run(
+        [sys.executable, '-m', 'arm_tracking.cli', 'xbus-decode', str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert len(done.stdout) > 256_000 and len(lines) == 4001
+    assert json.loads(lines[-1])['summary']['messages'] == 4000
+    missing = subprocess.run(
+        [sys.executable, '-m', 'arm_tracking.cli', 'xbus-decode', str(tmp_path / 'nope.bin')],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert missing.returncode == 2 and 'nope.bin' in missing.stderr

@@ -154,7 +154,7 @@ def test_every_node_has_an_executable() -> None:
     scripts = _console_scripts()
     for node in ('imu_driver', 'arm_kinematics', 'natnet_bridge', 'evaluator'):
         assert scripts.get(node) == f'arm_tracking.nodes.{node}:main'
-    assert scripts['arm-tracking'] == 'arm_tracking.cli:main'
+    assert scripts['arm-tracking'] == 'arm_tracking.cli:run_program'
 
 
 def test_data_files_install_marker_manifest_launch_and_config() -> None:

@@ -7,6 +7,7 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 # Before numpy loads: the commands multiply (n, 3) by 3x3 matrices, where OpenBLAS's threads
 # only contend (55 ms instead of 1 ms per product on a loaded 2-core machine, and that CPU
@@ -77,5 +78,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
 
+def run_program() -> NoReturn:
+    """The program (console script, ``python -m``): ``main``, then the exit. When nothing that
+    needs the interpreter's teardown is left (no rclpy, no other thread; every file of the
+    command closed), the process ends at once: tearing down ~600 modules object by object
+    costs ~0.05 s, 3 % of a 10-minute evaluation, for memory the system frees anyway."""
+    import contextlib
+    import threading
+
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(BrokenPipeError, ValueError):  # a closed reader or stream
+            stream.flush()
+    if 'rclpy' in sys.modules or threading.active_count() > 1:
+        sys.exit(code)
+    os._exit(code)
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    run_program()

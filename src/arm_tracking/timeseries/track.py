@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,10 @@ class Track:
         return float(self.t_s[-1])
 
     def median_period_s(self) -> float:
+        return self._median_period_s
+
+    @cached_property
+    def _median_period_s(self) -> float:  # once per track: a median of every interval
         return float(np.median(np.diff(self.t_s))) if len(self) > 1 else float('nan')
 
 
