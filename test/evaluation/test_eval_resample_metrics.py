@@ -290,3 +290,38 @@ def test_interpolation_is_valid_exactly_where_bracket_says_on_random_tracks():
         expected = p[left] * (1 - f[:, None]) + p[np.minimum(left + 1, n - 1)] * f[:, None]
         np.testing.assert_array_equal(np.isnan(out[:, 0]), ~valid)
         np.testing.assert_allclose(out[valid], expected[valid], atol=1e-12)
+
+
+@pytest.mark.parametrize('shared_stamps', [True, False])
+def test_errors_csv_rows_are_sorted_by_time_then_joint(tmp_path, shared_stamps):
+    """Joints of one OptiTrack frame (one stamp each) interleave without a sort; joints with
+    stamps of their own, or a sample left out of one, are merged by time, ties in joint order.
+    Small pieces of rows make every piece boundary fall somewhere new."""
+    from types import SimpleNamespace
+
+    from arm_tracking.evaluation.outputs.errors_csv import write_errors_csv
+    from arm_tracking.evaluation.pipeline import JointResult
+
+    rng = np.random.default_rng(13)
+    base = 1.7e9 + np.arange(200) / 240.0
+    joints = {}
+    for k, name in enumerate(('shoulder', 'elbow', 'wrist')):
+        t = base if shared_stamps else np.sort(base + rng.uniform(0, 1 / 240.0) * (k > 0))
+        estimate, reference = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
+        scored = np.ones(200, dtype=bool)
+        if not shared_stamps and k == 2:
+            scored[50:60] = False
+        joints[name] = JointResult(t, estimate, estimate, reference, scored)
+    path = tmp_path / 'errors.csv'
+    write_errors_csv(SimpleNamespace(joints=joints), path, chunk_rows=37)
+    rows = path.read_text().splitlines()
+    expected = sorted(
+        (float(r.t_s[i]), k, name, r.error_m[i])
+        for k, (name, r) in enumerate(joints.items())
+        for i in np.flatnonzero(r.scored)
+    )
+    assert rows[0] == 't,joint,ex,ey,ez,e_norm' and len(rows) - 1 == len(expected)
+    for line, (t, _, name, e) in zip(rows[1:], expected, strict=True):
+        fields = line.split(',')
+        assert fields[1] == name and float(fields[0]) == pytest.approx(t, abs=1e-6)
+        np.testing.assert_allclose([float(v) for v in fields[2:5]], e, atol=1e-9)

@@ -112,14 +112,15 @@ def valid_reference(
     """
     t = np.asarray(t_s, dtype=np.float64)
     p = np.asarray(position_m, dtype=np.float64)
-    origin = np.all(p == 0.0, axis=1)
+    zero = p == 0.0
+    origin = zero[:, 0] & zero[:, 1] & zero[:, 2]  # a row-wise all() over 3 columns is slow
     if np.all(origin):  # a stream at the origin throughout is meant so (a frame centred there)
         origin = np.zeros_like(origin)
     keep = ~origin
     index = np.flatnonzero(keep)
     jumps = 0
     if index.shape[0] > 1:
-        tt, pp = t[index], p[index]
+        tt, pp = (t, p) if index.shape[0] == t.shape[0] else (t[index], p[index])
 
         def reachable(a: int, b: int) -> bool:
             distance = float(np.linalg.norm(pp[b] - pp[a]))

@@ -131,9 +131,9 @@ def clean_series(
     """Sorted by time, duplicates and non-finite rows removed; returns (t, values, dropped)."""
     if t_s.shape[0] != values.shape[0]:
         raise ValueError(f'{name}: {t_s.shape[0]} stamps but {values.shape[0]} samples')
-    finite = np.isfinite(t_s) & np.all(np.isfinite(values), axis=1)
-    if np.all(finite) and np.all(np.diff(t_s) > 0):
+    if np.isfinite(t_s).all() and np.isfinite(values).all() and np.all(np.diff(t_s) > 0):
         return t_s, values, 0  # already clean: no copies (long sessions)
+    finite = np.isfinite(t_s) & np.all(np.isfinite(values), axis=1)
     t, v = t_s[finite], values[finite]
     order = np.argsort(t, kind='stable')
     t, v = t[order], v[order]

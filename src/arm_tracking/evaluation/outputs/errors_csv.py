@@ -35,23 +35,32 @@ def write_errors_csv(result: EvaluationResult, path: Path, chunk_rows: int = CHU
     """Scored samples of every joint, sorted by time then joint order; written in time slices
     (each joint's samples are already in time order), so memory stays bounded."""
     names = list(result.joints)
-    joints = [(r.t_s[r.scored], r) for r in result.joints.values()]
-    t_all = np.concatenate([np.zeros(0), *(t for t, _ in joints)])
+    joints = [(r.t_s[r.scored], np.flatnonzero(r.scored), r) for r in result.joints.values()]
+    t_all = np.concatenate([np.zeros(0), *(t for t, _, _ in joints)])
     edges: NDArray[np.float64] = np.unique(np.r_[np.sort(t_all)[::chunk_rows], np.inf])
     del t_all
     with path.open('wb') as f:
         f.write(b't,joint,ex,ey,ez,e_norm\n')
         for lo, hi in itertools.pairwise(edges):
-            t_parts, e_parts, k_parts = [], [], []
-            for k, (t, r) in enumerate(joints):
+            t_parts, e_parts = [], []
+            for t, scored_rows, r in joints:
                 a, b = np.searchsorted(t, [lo, hi])
-                rows = np.flatnonzero(r.scored)[a:b]
+                rows = scored_rows[a:b]
                 t_parts.append(t[a:b])
                 e_parts.append(r.estimate_m[rows] - r.reference_m[rows])
-                k_parts.append(np.full(b - a, k, dtype=np.intp))
-            t, e, joint = np.concatenate(t_parts), np.concatenate(e_parts), np.concatenate(k_parts)
-            order = np.lexsort((joint, t))
-            t, e, joint = t[order], e[order], joint[order]
+            if all(np.array_equal(part, t_parts[0]) for part in t_parts[1:]):
+                # the joints of one OptiTrack frame share its stamps: rows interleave as
+                # they are (time, then joint order), no sort
+                t = np.repeat(t_parts[0], len(joints))
+                e = np.stack(e_parts, axis=1).reshape(-1, 3)
+                joint = np.tile(np.arange(len(joints), dtype=np.intp), t_parts[0].shape[0])
+            else:
+                t, e = np.concatenate(t_parts), np.concatenate(e_parts)
+                joint = np.concatenate(
+                    [np.full(p.shape[0], k, dtype=np.intp) for k, p in enumerate(t_parts)]
+                )
+                order = np.lexsort((joint, t))
+                t, e, joint = t[order], e[order], joint[order]
             fields: list[Field] = [Fixed(t, 6), ',', Choice(joint, names)]
             for c in range(3):
                 fields += [',', Fixed(e[:, c], 9)]
