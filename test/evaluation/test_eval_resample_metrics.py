@@ -325,3 +325,15 @@ def test_errors_csv_rows_are_sorted_by_time_then_joint(tmp_path, shared_stamps):
         fields = line.split(',')
         assert fields[1] == name and float(fields[0]) == pytest.approx(t, abs=1e-6)
         np.testing.assert_allclose([float(v) for v in fields[2:5]], e, atol=1e-9)
+
+
+def test_table_text_with_a_nul_byte_is_refused():
+    """NUL marks the positions a table leaves out: a literal or word holding one would vanish
+    from the text, so it is refused with the text named."""
+    from arm_tracking.evaluation.textformat import Choice, Fixed, format_rows
+
+    with pytest.raises(ValueError, match="'a\\\\x00b'"):
+        format_rows([Fixed(np.ones(3), 2), 'a\0b'], 3)
+    with pytest.raises(ValueError, match='NUL'):
+        format_rows([Choice(np.zeros(3, dtype=np.intp), ['x\0'])], 3)
+    assert format_rows([Choice(np.array([1, 0]), ['ab', 'c']), ';'], 2) == b'c;\nab;\n'
