@@ -91,7 +91,9 @@ def _fixed_parts(
     scaled -= whole_f
     scaled *= 10.0**d
     np.rint(scaled, out=scaled)
-    fraction = scaled.astype(np.int32 if d <= 9 else np.int64)  # what _digits divides
+    fraction: NDArray[np.signedinteger[Any]] = (
+        scaled.astype(np.int32) if d <= 9 else scaled.astype(np.int64)  # what _digits divides
+    )
     whole = whole_f.astype(np.int64)
     carry = fraction >= 10**d  # a fraction that rounded up to one
     if carry.any():
