@@ -259,3 +259,22 @@ def test_an_offset_search_longer_than_the_session_is_refused(tmp_path, capsys, s
     assert 'temporal.max_offset_s = 600 s is longer than the session' in err
     assert 'more memory than the session' in err
     assert not out.exists()
+
+
+def test_figures_made_ahead_draw_the_same_pngs(tmp_path, session):
+    """The forked child builds the blank figures (axes, labels, ticks) while the bag is read;
+    filled in, they must give the very bytes of figures built at the end."""
+    from arm_tracking.evaluation.config import EvaluationConfig
+    from arm_tracking.evaluation.outputs.plots import Plots
+    from arm_tracking.evaluation.pipeline import evaluate_tracks
+
+    result = evaluate_tracks(session.estimate, session.reference, EvaluationConfig())
+    ahead, late = Plots(), Plots()
+    ahead.prepare()
+    for writer, out in ((ahead, tmp_path / 'ahead'), (late, tmp_path / 'late')):
+        out.mkdir()
+        writer.write(writer.shrink(result), out, [])
+    names = sorted(p.name for p in (tmp_path / 'late').iterdir())
+    assert names == sorted(f for f, _ in late.files(result)) and len(names) == 4
+    for name in names:
+        assert (tmp_path / 'ahead' / name).read_bytes() == (tmp_path / 'late' / name).read_bytes()
