@@ -102,10 +102,15 @@ def _read_file(
     # Messages of another size are found apart: their pieces would still fit, and even whole
     # ones can keep the block aligned (an empty message, or two in one row). One column lists
     # the topics of such messages (one CASE per row, not a count per topic: ~10 % of the query).
-    sizes = ' '.join(f'WHEN {i} THEN {layout.size}' for i, layout in layouts.items())
-    columns.append(
-        f'group_concat(topic_id) FILTER (WHERE length(data) <> CASE topic_id {sizes} END)'
+    sizes = {layout.size for layout in layouts.values()}
+    expected = (  # one size for all (poses of one frame_id length): no CASE per row
+        str(next(iter(sizes)))
+        if len(sizes) == 1
+        else 'CASE topic_id '
+        + ' '.join(f'WHEN {i} THEN {layout.size}' for i, layout in layouts.items())
+        + ' END'
     )
+    columns.append(f'group_concat(topic_id) FILTER (WHERE length(data) <> {expected})')
     blocks_sql = f'SELECT {", ".join(columns)} FROM messages WHERE id >= ? AND id < ?{time_sql}'
     one_topic_sql = (
         f'SELECT timestamp, data FROM messages WHERE topic_id = ? AND id >= ? AND id < ?{time_sql}'

@@ -106,8 +106,10 @@ def joint_speeds(
     t_i = grid(imu.start_s + h, imu.end_s - h, step_s)
     t_o = grid(optitrack.start_s + h, optitrack.end_s - h, step_s)
     s_i = grid_speed(imu, t_i, step_s, h, gap_s)
+    if not np.nanstd(s_i) >= MIN_SPEED_STD_M_S:  # e.g. the shoulder, arm_base's origin
+        return None
     s_o = grid_speed(optitrack, t_o, step_s, h, gap_s)
-    if not (np.nanstd(s_i) >= MIN_SPEED_STD_M_S and np.nanstd(s_o) >= MIN_SPEED_STD_M_S):
+    if not np.nanstd(s_o) >= MIN_SPEED_STD_M_S:
         return None
     z_i, z_o = zscore(s_i), zscore(s_o)
     if z_i is None or z_o is None or t_i.shape[0] < 2 or t_o.shape[0] < 2:
