@@ -33,10 +33,11 @@ def joint_metrics(errors_m: FloatArray) -> dict[str, Any]:
             'p95_norm': nan,
         }
     norm = row_norms(e)
-    rmse = np.sqrt(np.mean(e * e, axis=0))
-    mean = np.mean(e, axis=0)
-    std = np.std(e, axis=0)
-    max_abs = np.max(np.abs(e), axis=0)
+    axes = np.ascontiguousarray(e.T)  # (3, N): each axis's reductions over contiguous memory
+    rmse = np.sqrt(np.mean(axes * axes, axis=1))
+    mean = np.mean(axes, axis=1)
+    std = np.std(axes, axis=1)
+    max_abs = np.max(np.abs(axes), axis=1)
     median, p95 = np.quantile(norm, [0.5, 0.95])  # one partition for both
     return {
         'n': n,

@@ -146,7 +146,10 @@ def build_metrics(
     else:
         all_t = np.unique(np.concatenate(scored_t)) if scored_t else np.zeros(0)
     similarity, u = spatial.similarity, spatial.uncertainty
-    joints = {j: joint_metrics(r.error_m[r.scored]) for j, r in results.items()}
+    joints = {
+        j: joint_metrics(r.error_m if r.scored.all() else r.error_m[r.scored])
+        for j, r in results.items()
+    }
     for j, values in joints.items():
         values['rmse_std'] = json_safe(u.rmse_std.get(j)) if u is not None else None
     return {
