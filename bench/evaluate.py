@@ -22,7 +22,7 @@ IMU and fused <= 2.0 wall) and (b)/(c) (goal >= 3). With ``--hours H`` (default 
 writes an H-hour raw session and reports the peak memory of ``arm-tracking evaluate`` on it
 (goal <= 1 GB): the sum over the command and the helpers it forks, sampled from /proc.
 
-    .venv/bin/python bench/evaluate.py [--minutes 10] [--hours 1] [--repeat 3] [--storage sqlite3]
+    .venv/bin/python bench/evaluate.py [--minutes 10] [--hours 1] [--repeat 5] [--storage sqlite3]
         [--kinds raw,poses,fused]
 """
 
@@ -236,7 +236,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--minutes', type=float, default=10.0, help='speed session length')
     parser.add_argument('--hours', type=float, default=1.0, help='memory session (0: skip)')
-    parser.add_argument('--repeat', type=int, default=3, help='runs per figure (best counts)')
+    parser.add_argument('--repeat', type=int, default=5, help='runs per figure (best counts)')
     parser.add_argument('--storage', choices=('sqlite3', 'mcap'), default='sqlite3')
     parser.add_argument(
         '--kinds', default='poses,raw,fused', help='session kinds: poses, raw, fused'
