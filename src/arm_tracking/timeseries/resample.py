@@ -65,7 +65,9 @@ def interpolate_positions(
     out = np.empty((query_t_s.shape[0], positions.shape[1]))
     for c in range(positions.shape[1]):
         out[:, c] = np.interp(query_t_s, sample_t_s, positions[:, c])
-    out[~_valid(sample_t_s, query_t_s, gap_limit_s)] = np.nan
+    invalid = ~_valid(sample_t_s, query_t_s, gap_limit_s)
+    if invalid.any():  # usually none: no masked assignment over every row
+        out[invalid] = np.nan
     return out
 
 
