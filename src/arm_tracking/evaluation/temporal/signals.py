@@ -154,8 +154,7 @@ def period_averaged_speed(
     An hour at 400 Hz is millions of grid points per joint: the speed is computed in chunks
     and the result kept as float32 on an implicit regular grid (no time array). The grid step
     divides the half window (a whole number of steps, about SPEED_SUBSAMPLES per period), so
-    both ends of every centred difference are grid points: positions are interpolated once
-    per grid point, not twice.
+    ``grid_speed`` interpolates each position once, not twice.
     """
     h = half_window_s
     shift = max(1, round(h * SPEED_SUBSAMPLES / track.median_period_s()))
@@ -166,10 +165,8 @@ def period_averaged_speed(
     v = np.empty(n, dtype=np.float32)
     for a in range(0, n, SPEED_CHUNK):
         b = min(n, a + SPEED_CHUNK)
-        # positions from t_a - h to t_(b-1) + h; speed at t_k from those at t_k -+ h
-        times = t0 - h + step * np.arange(a, b + 2 * shift, dtype=np.float64)
-        p = interpolate_positions(track.t_s, track.position_m, times, gap_limit_s)
-        v[a:b] = row_norms(p[2 * shift :] - p[: -2 * shift]) / (2.0 * h)
+        chunk_t_s = t0 + step * np.arange(a, b, dtype=np.float64)
+        v[a:b] = grid_speed(track, chunk_t_s, step, h, gap_limit_s)
     valid = np.isfinite(v)
     complete = bool(valid.all())  # no gap: no counts of valid points needed
     sums = np.zeros(n + 1)

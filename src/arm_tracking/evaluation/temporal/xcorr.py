@@ -96,6 +96,7 @@ class JointSpeeds:
     optitrack_t_s: FloatArray
     optitrack_z: FloatArray
     optitrack_defined: FloatArray
+    optitrack_m_s: FloatArray  # the speed itself (NaN where undefined): the refinement's target
 
 
 def joint_speeds(
@@ -116,7 +117,7 @@ def joint_speeds(
         return None
     defined_i = np.isfinite(s_i).astype(float)
     defined_o = np.isfinite(s_o).astype(float)
-    return JointSpeeds(joint, t_i, z_i, defined_i, t_o, z_o, defined_o)
+    return JointSpeeds(joint, t_i, z_i, defined_i, t_o, z_o, defined_o, s_o)
 
 
 def coarse_peak(
@@ -182,28 +183,21 @@ class OffsetRefinement:
         self,
         imu: Mapping[str, Track],
         optitrack: Mapping[str, Track],
-        joints: Sequence[str],
+        speeds: Sequence[JointSpeeds],
         *,
         step_s: float,
         smoothing_s: float,
         gap_limit_s: float,
     ) -> None:
         self.optitrack = optitrack
-        self.joints = list(joints)
+        self.joints = [s.joint for s in speeds]
         self.step_s = step_s
-        self.smoothing_s = smoothing_s
-        self.gap_limit_s = gap_limit_s
         self.imu_speed = {
             j: period_averaged_speed(imu[j], smoothing_s, gap_limit_s) for j in self.joints
         }
-        h = smoothing_s  # each joint's OptiTrack grid and speed, made once: windows slice them
-        self._grids = {
-            j: grid(optitrack[j].start_s + h, optitrack[j].end_s - h, step_s) for j in self.joints
-        }
-        self._speeds = {
-            j: grid_speed(optitrack[j], self._grids[j], step_s, h, gap_limit_s)
-            for j in self.joints
-        }
+        # each joint's OptiTrack grid and speed (the coarse step's): windows slice them
+        self._grids = {s.joint: s.optitrack_t_s for s in speeds}
+        self._speeds = {s.joint: s.optitrack_m_s for s in speeds}
 
     def costs(self, window: Window | None) -> Callable[[FloatArray], FloatArray]:
         """The cost over the OptiTrack samples in ``window`` (all when None), for an array of
@@ -227,22 +221,18 @@ class OffsetRefinement:
             count = np.zeros(offsets.shape[0])
             for j, t, y, y_complete in samples:
                 x = self.imu_speed[j](t[None, :] - offsets[:, None])
+                yy = np.broadcast_to(y, x.shape)
                 if y_complete and np.isfinite(x).all():  # no gap on either side: no masks
                     n = np.full(offsets.shape[0], float(y.shape[0]))
-                    safe = np.maximum(n, 1.0)
-                    sx, sy = x.sum(axis=1), float(y.sum())
-                    cxx = np.einsum('ij,ij->i', x, x) - sx * sx / safe
-                    cxy = x @ y - sx * sy / safe
-                    cyy = float(y @ y) - sy * sy / safe
                 else:
                     ok = np.isfinite(x) & np.isfinite(y)[None, :]
-                    x, yy = np.where(ok, x, 0.0), np.where(ok, y[None, :], 0.0)
+                    x, yy = np.where(ok, x, 0.0), np.where(ok, yy, 0.0)
                     n = ok.sum(axis=1).astype(np.float64)
-                    safe = np.maximum(n, 1.0)
-                    sx, sy = x.sum(axis=1), yy.sum(axis=1)
-                    cxx = np.einsum('ij,ij->i', x, x) - sx * sx / safe
-                    cxy = np.einsum('ij,ij->i', x, yy) - sx * sy / safe
-                    cyy = np.einsum('ij,ij->i', yy, yy) - sy * sy / safe
+                safe = np.maximum(n, 1.0)
+                sx, sy = x.sum(axis=1), yy.sum(axis=1)
+                cxx = np.einsum('ij,ij->i', x, x) - sx * sx / safe
+                cxy = np.einsum('ij,ij->i', x, yy) - sx * sy / safe
+                cyy = np.einsum('ij,ij->i', yy, yy) - sy * sy / safe
                 with np.errstate(invalid='ignore', divide='ignore'):
                     ssr = cyy - np.where(cxx > 0, cxy * cxy / cxx, 0.0)
                     part = n * np.clip(ssr, 0.0, None) / np.maximum(cyy, 1e-300)
@@ -323,7 +313,7 @@ def xcorr(
     sharpness = speed_sharpness(speeds, step, options.max_offset_s)
     check_temporal(sharpness, options.min_peak_sharpness, 'all session')
     refinement = OffsetRefinement(
-        imu, optitrack, used, step_s=step, smoothing_s=h, gap_limit_s=gap_limit_s
+        imu, optitrack, speeds, step_s=step, smoothing_s=h, gap_limit_s=gap_limit_s
     )
     reference_t_s = min(imu[j].start_s for j in joints)
     clock, note = windowed_offsets(speeds, refinement, options, reference_t_s, coarse)
