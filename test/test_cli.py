@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import ctypes
+import os
 import platform
 import subprocess
 import sys
@@ -18,12 +18,11 @@ GLIBC = platform.libc_ver()[0] == 'glibc'
 def test_allocator_tunables_are_set_in_a_fresh_process() -> None:
     """In a child (this process's allocator stays as it is): mallopt accepts both values."""
     code = 'from arm_tracking.cli import tune_allocator; print(tune_allocator())'
-    env = {k: v for k, v in __import__('os').environ.items() if not k.startswith('MALLOC_')}
+    env = {k: v for k, v in os.environ.items() if not k.startswith('MALLOC_')}
     out = subprocess.run(
         [sys.executable, '-c', code], capture_output=True, text=True, check=True, env=env
     )
     assert out.stdout.strip() == 'True'
-    assert ctypes.CDLL(None).mallopt  # the symbol the command calls
 
 
 def test_a_users_malloc_environment_wins(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -34,7 +33,7 @@ def test_a_users_malloc_environment_wins(monkeypatch: pytest.MonkeyPatch) -> Non
 def test_openblas_runs_single_threaded_unless_the_user_says_otherwise() -> None:
     code = 'import os, arm_tracking.cli; print(os.environ["OPENBLAS_NUM_THREADS"])'
     for given, expected in ((None, '1'), ('4', '4')):
-        env = {k: v for k, v in __import__('os').environ.items() if k != 'OPENBLAS_NUM_THREADS'}
+        env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
         if given is not None:
             env['OPENBLAS_NUM_THREADS'] = given
         out = subprocess.run(
